@@ -1,0 +1,61 @@
+"""Maxwell model with the paper's strain-driven fluidity: the tissue model at fixed ``p - p0``."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rheoframe.fields import Parameter, Scalar, SymmetricTensor
+from rheoframe.model import ConstitutiveModel
+
+__all__ = ["FluidityMaxwell", "fluidity_drive"]
+
+
+def fluidity_drive(rate, beta, tau0):
+    """Steady fluidity ``f(gd) = beta gd / (1 + tau0 gd / 2)`` (1/time); symbolic or numeric."""
+    return beta * rate / (1 + tau0 * rate / 2)
+
+
+class FluidityMaxwell(ConstitutiveModel):
+    """Upper-convected Maxwell model whose relaxation rate is a strain-driven fluidity.
+
+    ``sigma^nabla = 2 D - a sigma``, ``da/dt = gd (f(gd) - a)``, stress ``G sigma``.
+    Its flow curve is ``Sigma = (G / beta)(1 + tau0 gd / 2)``: a yield stress ``G / beta``.
+    """
+
+    orientation = SymmetricTensor("orientation tensor sigma, dimensionless")
+    fluidity = Scalar("fluidity a, 1/time", rate_scaled=True)
+    modulus = Parameter(1.0, "modulus G = C (p - p0), stress", lower=0.0)
+    tau0 = Parameter(1.0, "microscopic time tau_0, time", lower=0.0, closed="lower")
+    beta = Parameter(2.0, "fluidity gain beta, dimensionless", lower=0.0)
+
+    @staticmethod
+    def evolution(state, par, kin):
+        return {
+            "orientation": 2 * kin.D - state.fluidity * state.orientation,
+            "fluidity": kin.rate * (fluidity_drive(kin.rate, par.beta, par.tau0) - state.fluidity),
+        }
+
+    @staticmethod
+    def stress(state, par):
+        return par.modulus * state.orientation
+
+    def rest_state(self):
+        return {"orientation": np.zeros((2, 2)), "fluidity": 0.0}
+
+    def closed_form_steady(self, kind: str, rates: np.ndarray):
+        """Simple shear: ``a = f``, ``sxy = gd / a``, ``sxx = 2 sxy^2``, ``syy = 0``."""
+        if kind != "simple_shear":
+            return None
+        rates = np.asarray(rates, dtype=float)
+        sigma, a = _steady_orientation(rates, self.beta, self.tau0)
+        return self.modulus * sigma, {"orientation": sigma, "fluidity": a}
+
+
+def _steady_orientation(rates: np.ndarray, beta: float, tau0: float):
+    """Steady orientation tensor ``(n, 2, 2)`` and fluidity ``(n,)`` in simple shear."""
+    a = fluidity_drive(rates, beta, tau0)
+    sxy = (1 + tau0 * rates / 2) / beta
+    sigma = np.zeros((rates.size, 2, 2))
+    sigma[:, 0, 1] = sigma[:, 1, 0] = sxy
+    sigma[:, 0, 0] = 2 * sxy**2
+    return sigma, a

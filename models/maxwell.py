@@ -1,0 +1,50 @@
+"""Upper-convected Maxwell (UCM): the linear viscoelastic baseline."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rheoframe.fields import Parameter, SymmetricTensor
+from rheoframe.flow import Flow
+from rheoframe.model import ConstitutiveModel
+
+__all__ = ["Maxwell"]
+
+
+class Maxwell(ConstitutiveModel):
+    """Upper-convected Maxwell model.
+
+    ``sigma^nabla = 2 D - sigma / lambda``, stress ``G sigma``; ``c = sigma + I`` is the
+    conformation tensor.  Units: ``G`` stress, ``lambda`` time.
+    """
+
+    orientation = SymmetricTensor("elastic strain (conformation minus identity), dimensionless")
+    modulus = Parameter(1.0, "shear modulus G, stress", lower=0.0)
+    relaxation_time = Parameter(1.0, "relaxation time lambda, time", lower=0.0)
+
+    @staticmethod
+    def evolution(state, par, kin):
+        return {"orientation": 2 * kin.D - state.orientation / par.relaxation_time}
+
+    @staticmethod
+    def stress(state, par):
+        return par.modulus * state.orientation
+
+    def rest_state(self):
+        return {"orientation": np.zeros((2, 2))}
+
+    def closed_form_steady(self, kind: str, rates: np.ndarray):
+        """Exact steady state: ``L S + S L^T - S/lambda = -2 D`` solved per rate."""
+        rates = np.asarray(rates, dtype=float)
+        shape = np.asarray(Flow.of_kind(kind, 1.0).shape, dtype=float)
+        lam = self.relaxation_time
+        basis = np.eye(4).reshape(4, 2, 2)
+        sigma = np.empty((rates.size, 2, 2))
+        for n, r in enumerate(rates):
+            L = r * shape
+            A = np.stack([(L @ S + S @ L.T - S / lam).ravel() for S in basis], axis=1)
+            sigma[n] = np.linalg.solve(A, -(L + L.T).ravel()).reshape(2, 2)
+            if np.linalg.eigvalsh(sigma[n] + np.eye(2)).min() <= 0:
+                raise ValueError(f"Maxwell has no steady {kind} at rate {r:g}: "
+                                 f"rate * relaxation_time = {r * lam:g} is past the divergence")
+        return self.modulus * sigma, {"orientation": sigma}

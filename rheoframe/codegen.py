@@ -1,0 +1,186 @@
+"""Compile a derived :class:`~rheoframe.derive.System` to numba functions, cached on disk.
+
+The generated module is the only numeric copy of a model's equations.  It is written once
+per (model source, flow type, clock, pruned set, framework version) to the cache directory
+(``$RHEOFRAME_CACHE_DIR``, else ``$XDG_CACHE_HOME/rheoframe``, else ``~/.cache/rheoframe``)
+and compiled by numba with ``cache=True``; a warm start imports it without touching sympy.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import inspect
+import os
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from types import ModuleType
+
+import numpy as np
+
+__all__ = ["CompiledSystem", "compiled_system", "cache_dir"]
+
+_FRAMEWORK_FILES = ("derive.py", "codegen.py", "tensor.py", "fields.py",
+                    "solvers/signatures.py")
+_MEMO: dict[tuple, CompiledSystem] = {}
+
+
+def cache_dir() -> Path:
+    """Directory of generated modules (created on demand)."""
+    root = os.environ.get("RHEOFRAME_CACHE_DIR")
+    if root is None:
+        base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+        root = Path(base) / "rheoframe"
+    path = Path(root)
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+@dataclass(frozen=True)
+class CompiledSystem:
+    """Compiled component system of one model class under one flow type.
+
+    Attributes
+    ----------
+    variables : tuple of dict
+        Integrated unknowns (``field``, ``component``, ``reference``, ``rate_power``,
+        ``nonnegative``), in order.
+    pruned : tuple of dict
+        Components held at zero.
+    parameters : tuple of str
+        Order of the parameter vector; the last entry is the rate.
+    rhs, jacobian, stress, stress_rate, shear_stress
+        Numba functions (see :mod:`rheoframe.solvers.signatures`).
+    """
+
+    key: str
+    model: str
+    flow_kind: str
+    clock: str
+    variables: tuple
+    pruned: tuple
+    parameters: tuple
+    module: ModuleType
+
+    @property
+    def size(self) -> int:
+        return len(self.variables)
+
+    def __getattr__(self, name):
+        if name in ("rhs", "jacobian", "stress", "stress_rate", "shear_stress"):
+            return getattr(self.module, name)
+        raise AttributeError(name)
+
+    def labels(self) -> list[str]:
+        return [_label(v) for v in self.variables]
+
+
+def _label(v: dict) -> str:
+    return v["field"] if v["component"] is None else f"{v['field']}_{v['component']}"
+
+
+def _key(model_cls, shape, clock: str, zero: frozenset) -> str:
+    h = hashlib.sha256()
+    here = Path(__file__).parent
+    for name in _FRAMEWORK_FILES:
+        h.update((here / name).read_bytes())
+    h.update(f"{model_cls.__module__}.{model_cls.__qualname__}".encode())
+    for klass in model_cls.__mro__:
+        if klass.__module__.startswith(("builtins", "abc")) or klass.__name__ in (
+                "ConstitutiveModel", "Material"):
+            continue
+        h.update(inspect.getsource(klass).encode())
+    h.update(repr((shape, clock, sorted(zero))).encode())
+    return h.hexdigest()[:20]
+
+
+def compiled_system(model_cls, flow, clock: str = "strain",
+                    zero: frozenset = frozenset()) -> CompiledSystem:
+    """The compiled system for a model class, a :class:`~rheoframe.flow.Flow` pattern and
+    the initially-zero components."""
+    memo_key = (model_cls, flow.shape, clock, frozenset(zero))
+    if memo_key in _MEMO:
+        return _MEMO[memo_key]
+    key = _key(model_cls, flow.shape, clock, frozenset(zero))
+    path = cache_dir() / f"rf_{model_cls.__name__.lower()}_{key}.py"
+    if not path.exists():
+        from .derive import derive
+
+        source = generate_source(derive(model_cls, flow.shape, clock, frozenset(zero),
+                                        flow_kind=flow.name))
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+        with os.fdopen(fd, "w") as fh:
+            fh.write(source)
+        os.replace(tmp, path)
+    name = f"rheoframe_generated_{path.stem}"
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    system = CompiledSystem(key, model_cls.__name__, flow.name, clock,
+                            tuple(module.VARIABLES), tuple(module.PRUNED),
+                            tuple(module.PARAMETERS), module)
+    _MEMO[memo_key] = system
+    return system
+
+
+def _function(name: str, signature: str, args: tuple, system, outputs) -> str:
+    """Source of one numba function: unpack, common subexpressions, assignments."""
+    import sympy as sp
+    from sympy.printing.pycode import PythonCodePrinter
+
+    printer = PythonCodePrinter({"fully_qualified_modules": True, "standard": "python3"})
+    exprs = [e for _, e in outputs]
+    replacements, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("t"), optimizations="basic")
+    lines = [f"@njit({signature}, cache=True, fastmath=False)", f"def {name}{args}:"]
+    lines += [f"    {s} = y[{i}]" for i, s in enumerate(system.y)]
+    lines += [f"    {s} = c[{i}]" for i, s in enumerate(system.c)]
+    lines += [f"    {s} = {printer.doprint(e)}" for s, e in replacements]
+    for (target, _), e in zip(outputs, reduced, strict=True):
+        lines.append(f"    {target} = {printer.doprint(e)}" if target != "return"
+                     else f"    return {printer.doprint(e)}")
+    if len(lines) == 2 + len(system.y) + len(system.c):
+        lines.append("    pass")
+    return "\n".join(lines)
+
+
+def generate_source(system) -> str:
+    """Python/numba source of a :class:`~rheoframe.derive.System`."""
+    m = len(system.y)
+    rhs = [(f"out[{i}]", e) for i, e in enumerate(system.rhs)]
+    jac = [(f"out[{i}, {j}]", system.jacobian[i, j]) for i in range(m) for j in range(m)]
+    stress = [(f"out[{i}, {j}]", system.stress[i, j]) for i in range(2) for j in range(2)]
+    srate = [(f"out[{i}, {j}]", system.stress_rate[i, j]) for i in range(2) for j in range(2)]
+    var = [dict(field=v.field, component=v.component, reference=v.reference,
+                rate_power=v.rate_power, nonnegative=v.nonnegative) for v in system.variables]
+    pruned = [dict(field=v.field, component=v.component, reference=v.reference,
+                   rate_power=v.rate_power, nonnegative=v.nonnegative) for v in system.pruned]
+    header = [
+        f'"""Generated by rheoframe.codegen: {system.model} in {system.flow_kind}, '
+        f'{system.clock} clock. Do not edit."""',
+        "import math  # noqa: F401",
+        "from numba import njit",
+        "from rheoframe.solvers.signatures import MATRIX_FUNCTION, SCALAR_FUNCTION, "
+        "VECTOR_FUNCTION",
+        f"VARIABLES = {var!r}",
+        f"PRUNED = {pruned!r}",
+        f"PARAMETERS = {tuple(str(s) for s in system.parameters)!r}",
+    ]
+    parts = [
+        "\n".join(header),
+        _function("rhs", "VECTOR_FUNCTION", "(y, c, out)", system, rhs),
+        _function("jacobian", "MATRIX_FUNCTION", "(y, c, out)", system, jac),
+        _function("stress", "MATRIX_FUNCTION", "(y, c, out)", system, stress),
+        _function("stress_rate", "MATRIX_FUNCTION", "(y, c, out)", system, srate),
+        _function("shear_stress", "SCALAR_FUNCTION", "(y, c)", system,
+                  [("return", system.stress[0, 1])]),
+    ]
+    return "\n\n\n".join(parts) + "\n"
+
+
+def parameter_vector(system: CompiledSystem, parameters: dict, rate: float) -> np.ndarray:
+    """The parameter vector ``c`` in the order the generated code expects."""
+    values = [parameters[k] for k in system.parameters[:-1]]
+    return np.array(values + [rate], dtype=float)

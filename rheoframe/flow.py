@@ -1,0 +1,107 @@
+"""Homogeneous planar flows: the velocity gradient ``L(t)`` and what follows from it.
+
+Convention (see ``docs/conventions.md``): ``L[i, j] = d v_i / d x_j``.  Simple shear with
+flow direction ``x`` and gradient direction ``y`` is ``L = [[0, gd], [0, 0]]``, so
+``v_x = gd * y``.  This is the convention of the paper's supplementary component equations.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["Flow"]
+
+SIMPLE_SHEAR = ((0, 1), (0, 0))
+PLANAR_EXTENSION = ((1, 0), (0, -1))
+
+
+@dataclass(frozen=True)
+class Flow:
+    """A homogeneous planar flow at constant rate: ``L = rate * shape``.
+
+    Parameters
+    ----------
+    shape : 2x2 nested tuple
+        The velocity-gradient pattern, ``shape[i][j]`` multiplying ``d v_i / d x_j``.
+    rate : float
+        The rate ``gd`` (simple shear) or ``e`` (planar extension), in 1/time.
+    name : str
+        ``"simple_shear"``, ``"planar_extension"`` or a label for a custom pattern.
+
+    Examples
+    --------
+    >>> f = Flow.simple_shear(1e-3)
+    >>> f.invariant_rate()
+    0.001
+    """
+
+    shape: tuple
+    rate: float
+    name: str = "custom"
+
+    def __post_init__(self) -> None:
+        shape = np.asarray(self.shape, dtype=float)
+        if shape.shape != (2, 2) or not np.all(np.isfinite(shape)):
+            raise ValueError(f"shape must be a finite 2x2 array, got {self.shape!r}")
+        if abs(shape[0, 0] + shape[1, 1]) > 1e-12 * np.abs(shape).max():
+            raise ValueError("shape must be traceless (an incompressible planar flow)")
+        rate = float(self.rate)
+        if not np.isfinite(rate):
+            raise ValueError(f"rate must be finite, got {self.rate!r}")
+        exact = tuple(tuple(int(x) if float(x).is_integer() else float(x) for x in row)
+                      for row in self.shape)
+        object.__setattr__(self, "shape", exact)
+        object.__setattr__(self, "rate", rate)
+
+    @classmethod
+    def simple_shear(cls, rate: float) -> Flow:
+        """Simple shear ``v_x = rate * y`` (``L_xy = rate``)."""
+        return cls(SIMPLE_SHEAR, rate, "simple_shear")
+
+    @classmethod
+    def planar_extension(cls, rate: float) -> Flow:
+        """Planar extension ``v_x = rate * x``, ``v_y = -rate * y``."""
+        return cls(PLANAR_EXTENSION, rate, "planar_extension")
+
+    @classmethod
+    def of_kind(cls, kind: str, rate: float) -> Flow:
+        """``simple_shear`` or ``planar_extension`` by name."""
+        makers = {"simple_shear": cls.simple_shear, "planar_extension": cls.planar_extension}
+        if kind not in makers:
+            raise ValueError(f"kind must be one of {sorted(makers)}, got {kind!r}")
+        return makers[kind](rate)
+
+    def rotated(self, angle: float) -> Flow:
+        """The same flow seen in a frame rotated by ``angle`` (radians): ``Q L Q^T``."""
+        c, s = np.cos(angle), np.sin(angle)
+        Q = np.array([[c, -s], [s, c]])
+        shape = Q @ np.asarray(self.shape, dtype=float) @ Q.T
+        return Flow(tuple(map(tuple, shape)), self.rate, f"{self.name} rotated {angle:g}")
+
+    @property
+    def kind(self) -> str:
+        return self.name
+
+    def velocity_gradient(self) -> np.ndarray:
+        """``L[i, j] = d v_i / d x_j``, shape ``(2, 2)``, in 1/time."""
+        return self.rate * np.asarray(self.shape, dtype=float)
+
+    def rate_of_strain(self) -> np.ndarray:
+        """``D = (L + L^T) / 2``, shape ``(2, 2)``."""
+        L = self.velocity_gradient()
+        return 0.5 * (L + L.T)
+
+    def invariant_rate(self) -> float:
+        """``sqrt(2 D:D)``: ``|gd|`` in simple shear, ``2 |e|`` in planar extension."""
+        D = self.rate_of_strain()
+        return float(np.sqrt(2.0 * np.sum(D * D)))
+
+    def strain(self, time: np.ndarray | float) -> np.ndarray:
+        """Accumulated strain ``rate * t`` (shear strain, or Hencky strain in extension)."""
+        return self.rate * np.asarray(time, dtype=float)
+
+    def to_dict(self) -> dict:
+        """Plain-data description (for ``Response`` metadata)."""
+        return {"kind": self.name, "rate": self.rate, "shape": [list(r) for r in self.shape]}

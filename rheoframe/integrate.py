@@ -1,0 +1,123 @@
+"""From a model, a flow and output times to a :class:`~rheoframe.response.Response`.
+
+The integrated unknowns are those of the derived system (``p - p0``, ``a / rate``, the
+unpruned tensor components) against strain ``s = rate t``; this module maps the physical
+initial state onto them and the solution back onto the named fields.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .codegen import compiled_system, parameter_vector
+from .flow import Flow
+from .response import Response
+from .solvers import DEFAULT, SolverError
+from .solvers.rosenbrock import bind
+
+__all__ = ["integrate", "initial_state", "system_for"]
+
+_COMPONENTS = {"xx": (0, 0), "xy": (0, 1), "yy": (1, 1)}
+
+
+def _check_times(times) -> np.ndarray:
+    t = np.ascontiguousarray(times, dtype=float)
+    if t.ndim != 1 or t.size < 1:
+        raise ValueError(f"times must be a non-empty 1-D array, got shape {t.shape}")
+    if not np.all(np.isfinite(t)) or t[0] < 0 or np.any(np.diff(t) <= 0):
+        raise ValueError("times must be finite, start at >= 0 and increase strictly")
+    return t
+
+
+def initial_state(model, initial: dict | None) -> dict:
+    """The model's rest state updated with ``initial``, validated."""
+    state = dict(model.rest_state())
+    if initial:
+        unknown = set(initial) - set(state)
+        if unknown:
+            raise ValueError(f"initial names unknown fields {sorted(unknown)}; "
+                             f"fields are {sorted(state)}")
+        state.update(initial)
+    state = {k: np.asarray(v, dtype=float) for k, v in state.items()}
+    for name, spec in type(model)._field_specs.items():
+        if spec.rank == 2:
+            v = state[name]
+            if v.shape != (2, 2) or v[0, 1] != v[1, 0]:
+                raise ValueError(f"initial {name} must be a symmetric 2x2 array")
+        elif state[name].shape != ():
+            raise ValueError(f"initial {name} must be a scalar")
+        if not np.all(np.isfinite(state[name])):
+            raise ValueError(f"initial {name} must be finite")
+    model.check_initial({k: (float(v) if v.ndim == 0 else v) for k, v in state.items()})
+    return state
+
+
+def system_for(model, flow: Flow, state: dict):
+    """The compiled system for ``model`` under ``flow`` from ``state`` (prunes zeros)."""
+    zero = frozenset(
+        f"{name}_{comp}" for name, spec in type(model)._field_specs.items() if spec.rank == 2
+        for comp, (i, j) in _COMPONENTS.items() if state[name][i, j] == 0.0)
+    return compiled_system(type(model), flow, "strain", zero)
+
+
+def _to_unknowns(system, state: dict, parameters: dict, rate: float) -> np.ndarray:
+    y0 = np.empty(system.size)
+    for k, v in enumerate(system.variables):
+        value = state[v["field"]]
+        if v["component"] is not None:
+            y0[k] = value[_COMPONENTS[v["component"]]]
+        else:
+            ref = parameters[v["reference"]] if v["reference"] else 0.0
+            y0[k] = (float(value) - ref) / rate ** v["rate_power"]
+    return y0
+
+
+def _to_fields(model, system, Y: np.ndarray, parameters: dict, rate: float) -> dict:
+    n = Y.shape[0]
+    fields = {}
+    for name, spec in type(model)._field_specs.items():
+        fields[name] = np.zeros((n, 2, 2)) if spec.rank == 2 else np.zeros(n)
+    for k, v in enumerate(system.variables):
+        if v["component"] is not None:
+            i, j = _COMPONENTS[v["component"]]
+            fields[v["field"]][:, i, j] = Y[:, k]
+            fields[v["field"]][:, j, i] = Y[:, k]
+        else:
+            ref = parameters[v["reference"]] if v["reference"] else 0.0
+            fields[v["field"]] = ref + rate ** v["rate_power"] * Y[:, k]
+    return fields
+
+
+def integrate(model, flow: Flow, times, *, solver=None, initial=None, events=None) -> Response:
+    """Integrate ``model`` under ``flow`` (see :meth:`ConstitutiveModel.respond`)."""
+    if flow.rate <= 0:
+        raise ValueError(f"flow rate must be > 0 for a transient response, got {flow.rate!r} "
+                         f"(reverse the flow by rotating the frame instead)")
+    times = _check_times(times)
+    solver = DEFAULT if solver is None else solver
+    level = None
+    if events:
+        unknown = set(events) - {"shear_stress"}
+        if unknown:
+            raise ValueError(f"unknown events {sorted(unknown)}; supported: ['shear_stress']")
+        level = float(events["shear_stress"])
+    state = initial_state(model, initial)
+    system = system_for(model, flow, state)
+    params = model.parameters
+    c = parameter_vector(system, params, flow.rate)
+    y0 = _to_unknowns(system, state, params, flow.rate)
+    strain = flow.rate * times
+    try:
+        sol = solver.solve(system, y0, c, strain, level)
+    except SolverError as exc:
+        raise SolverError(f"{model!r} under {flow.kind} at rate {flow.rate:g}: {exc}") from None
+    stress = np.empty((times.size, 2, 2))
+    bind(system)[1](np.ascontiguousarray(sol.y), c, stress)
+    info = {"solver": solver.describe(), "stats": sol.stats,
+            "variables": system.labels(),
+            "pruned": [f"{v['field']}_{v['component']}" for v in system.pruned]}
+    if level is not None:
+        info["events"] = {"shear_stress": {"level": level, "strain": float(sol.event)}}
+    return Response(stress=stress, fields=_to_fields(model, system, sol.y, params, flow.rate),
+                    parameters=params, model=type(model).__name__, flow=flow.to_dict(),
+                    info=info, time=times, strain=strain)

@@ -1,0 +1,227 @@
+"""The abstract tensorial constitutive model.
+
+A model is its state fields, its parameters, its evolution law written once in
+frame-invariant form, and its stress.  Everything else (component equations for a flow,
+pruning, Jacobian, compiled code, solvers) comes from the framework::
+
+    class Maxwell(ConstitutiveModel):
+        conformation = SymmetricTensor("elastic strain sigma, dimensionless")
+        modulus = Parameter(1.0, "shear modulus G, stress", lower=0)
+        relaxation_time = Parameter(1.0, "lambda, time", lower=0)
+
+        @staticmethod
+        def evolution(state, par, kin):
+            return {"conformation": 2 * kin.D - state.conformation / par.relaxation_time}
+
+        @staticmethod
+        def stress(state, par):
+            return par.modulus * state.conformation
+"""
+
+from __future__ import annotations
+
+from abc import abstractmethod
+from types import SimpleNamespace
+
+import numpy as np
+
+from .fields import Parameter, Scalar, SymmetricTensor
+from .flow import Flow
+from .codegen import parameter_vector
+from .material import Material, SteadyState
+from .response import Response
+
+__all__ = ["ConstitutiveModel"]
+
+
+class ConstitutiveModel(Material):
+    """Base class of continuum models; subclasses declare fields and parameters.
+
+    Parameters are passed as keyword arguments, validated at construction (``ValueError``
+    naming the parameter and its allowed range) and read back as attributes.  Instances
+    are immutable.
+    """
+
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        members = {}
+        for klass in reversed(cls.__mro__):
+            members.update(vars(klass))
+        cls._parameter_specs = {k: v for k, v in members.items() if isinstance(v, Parameter)}
+        cls._field_specs = {
+            k: v for k, v in members.items() if isinstance(v, Scalar | SymmetricTensor)
+        }
+
+    def __init__(self, **parameters: float) -> None:
+        unknown = set(parameters) - set(self._parameter_specs)
+        if unknown:
+            raise TypeError(f"{type(self).__name__} has no parameter(s) {sorted(unknown)}; "
+                            f"parameters are {list(self._parameter_specs)}")
+        values = {}
+        for name, spec in self._parameter_specs.items():
+            if name in parameters:
+                values[name] = spec.validate(parameters[name])
+            elif spec.default is None:
+                raise TypeError(f"{type(self).__name__} needs parameter {name!r} "
+                                f"({spec.description})")
+            else:
+                values[name] = float(spec.default)
+        object.__setattr__(self, "_values", values)
+        self.validate()
+
+    def __getattribute__(self, name: str):
+        if not name.startswith("_") and name in type(self)._parameter_specs:
+            return object.__getattribute__(self, "_values")[name]
+        return object.__getattribute__(self, name)
+
+    def __setattr__(self, name, value) -> None:
+        raise AttributeError(f"{type(self).__name__} is immutable; use .replace(...)")
+
+    def __repr__(self) -> str:
+        args = ", ".join(f"{k}={v:g}" for k, v in self._values.items())
+        return f"{type(self).__name__}({args})"
+
+    def __eq__(self, other) -> bool:
+        return type(self) is type(other) and self._values == other._values
+
+    def __hash__(self) -> int:
+        return hash((type(self).__name__, tuple(self._values.items())))
+
+    @property
+    def parameters(self) -> dict[str, float]:
+        """Parameter values by name (a copy)."""
+        return dict(self._values)
+
+    def replace(self, **changes: float):
+        """A copy with some parameters changed."""
+        return type(self)(**{**self._values, **changes})
+
+    def validate(self) -> None:
+        """Cross-parameter checks; override to add some (raise ``ValueError``)."""
+
+    # --- what a model writes -------------------------------------------------------------
+
+    @staticmethod
+    @abstractmethod
+    def evolution(state: SimpleNamespace, par: SimpleNamespace, kin: SimpleNamespace) -> dict:
+        """The evolution law in frame-invariant form (symbolic, derived once per class).
+
+        Parameters
+        ----------
+        state : namespace of sympy expressions
+            Scalars as symbols, tensors as symmetric 2x2 matrices, by field name.
+        par : namespace of sympy symbols
+            The parameters by name.
+        kin : namespace
+            ``kin.L`` (velocity gradient), ``kin.D`` (rate of strain) as 2x2 matrices and
+            ``kin.rate`` (the invariant rate ``sqrt(2 D:D)``, non-negative).
+
+        Returns
+        -------
+        dict
+            For each field: ``d field / dt`` for scalars (homogeneous flow, so the material
+            derivative), the upper-convected rate for tensors.
+        """
+
+    @staticmethod
+    @abstractmethod
+    def stress(state: SimpleNamespace, par: SimpleNamespace):
+        """The stress tensor (symbolic 2x2 matrix) in terms of state and parameters."""
+
+    @abstractmethod
+    def rest_state(self) -> dict[str, float | np.ndarray]:
+        """The state from which flows are switched on (numeric values by field name)."""
+
+    # --- the material interface ------------------------------------------------------------
+
+    def respond(self, flow: Flow, times: np.ndarray, *, solver=None, initial=None,
+                events=None) -> Response:
+        """Integrate the response to ``flow`` switched on at ``t = 0``.
+
+        Parameters
+        ----------
+        flow : Flow
+            Imposed flow at constant rate ``flow.rate > 0``.
+        times : ndarray, shape (n,)
+            Increasing output times, ``times[0] >= 0``.
+        solver : Solver, optional
+            Integrator and tolerances; default :class:`~rheoframe.solvers.Rodas4`.
+        initial : dict, optional
+            Initial state by field name (default: :meth:`rest_state`); validated by
+            :meth:`check_initial`.
+        events : dict, optional
+            ``{"shear_stress": level}`` locates the first strain at which the shear stress
+            rises through ``level``; reported in ``Response.info["events"]``.
+        """
+        from .integrate import integrate
+
+        return integrate(self, flow, times, solver=solver, initial=initial, events=events)
+
+    def steady_states(self, kind: str, rates, *, method: str = "auto", solver=None):
+        """Steady states under a steady flow of type ``kind`` at each of ``rates``.
+
+        Parameters
+        ----------
+        kind : str
+            Flow type (``"simple_shear"``, ``"planar_extension"``).
+        rates : array_like, shape (n,)
+            Rates ``> 0``.
+        method : {"auto", "closed form", "integrate"}
+            ``"auto"`` uses the model's ``closed_form_steady`` where it has one for this
+            flow, else verified integration (:mod:`rheoframe.steady`).
+        solver : Solver, optional
+            Integrator for ``"integrate"``.
+
+        Returns
+        -------
+        stress : ndarray, shape (n, 2, 2)
+        fields : dict of str to ndarray
+        info : dict
+            ``{"method": ...}`` and, for integration, the strain each rate needed.
+        """
+        from .steady import integrate_steady_state, steady_fields
+
+        if method not in ("auto", "closed form", "integrate"):
+            raise ValueError(f"method must be 'auto', 'closed form' or 'integrate', "
+                             f"got {method!r}")
+        rates = np.atleast_1d(np.asarray(rates, dtype=float))
+        if method != "integrate":
+            closed = getattr(self, "closed_form_steady", None)
+            result = closed(kind, rates) if closed is not None else None
+            if result is not None:
+                return result[0], result[1], {"method": "closed form"}
+            if method == "closed form":
+                raise ValueError(f"{type(self).__name__} has no closed-form steady {kind}")
+        stresses, field_rows, strains = [], [], []
+        for rate in rates:
+            y, system, c, strain = integrate_steady_state(self, Flow.of_kind(kind, rate),
+                                                          solver=solver)
+            stress, fields = steady_fields(self, system, y[None, :], c, rate)
+            stresses.append(stress[0])
+            field_rows.append(fields)
+            strains.append(strain)
+        fields = {k: np.concatenate([f[k] for f in field_rows]) for k in field_rows[0]}
+        return np.stack(stresses), fields, {"method": "integration", "strain": strains}
+
+    def steady_state(self, flow: Flow, **options) -> SteadyState:
+        """The steady state under ``flow`` (see :meth:`steady_states`)."""
+        stress, fields, info = self.steady_states(flow.kind, [flow.rate], **options)
+        return SteadyState(stress=stress[0], fields={k: v[0] for k, v in fields.items()},
+                           method=info["method"])
+
+    def tangent_modulus(self, flow: Flow, state: dict | None = None) -> np.ndarray:
+        """``d stress / d strain`` (2x2) under ``flow`` at ``state`` (default: rest).
+
+        For simple shear from rest, ``[0, 1]`` is the linear modulus ``G0``.
+        """
+        from .integrate import _to_unknowns, initial_state, system_for
+
+        st = initial_state(self, state)
+        system = system_for(self, flow, st)
+        c = parameter_vector(system, self.parameters, flow.rate)
+        out = np.empty((2, 2))
+        system.stress_rate(_to_unknowns(system, st, self.parameters, flow.rate), c, out)
+        return out
+
+    def check_initial(self, state: dict) -> None:
+        """Validate an initial state; override to add physical checks (``ValueError``)."""

@@ -1,0 +1,212 @@
+"""Integrators behind one interface: a compiled default and scipy references.
+
+Every solver integrates a :class:`~rheoframe.codegen.CompiledSystem` from ``y0`` and
+returns the states at the requested clock values with statistics.  Tolerances are
+per component: ``atol`` is a float or a mapping from variable label (e.g.
+``"perimeter"``, ``"orientation_xy"``) to a float.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["Solution", "SolverError", "Rosenbrock", "Scipy", "Odeint", "DEFAULT"]
+
+
+class SolverError(RuntimeError):
+    """An integration failed; the message names the model, parameters and clock reached."""
+
+
+@dataclass
+class Solution:
+    """States at the output clock values and what it cost.
+
+    Attributes
+    ----------
+    y : ndarray, shape (n, m)
+        Integrated unknowns at the outputs.
+    stats : dict
+        ``steps``, ``rejected``, ``rhs_evaluations``, ``jacobian_evaluations``.
+    event : float
+        Clock value of the located event, or nan.
+    """
+
+    y: np.ndarray
+    stats: dict = field(default_factory=dict)
+    event: float = np.nan
+
+
+def _atol_vector(atol, labels) -> np.ndarray:
+    if isinstance(atol, dict):
+        unknown = set(atol) - set(labels)
+        if unknown:
+            raise ValueError(f"atol names unknown variables {sorted(unknown)}; "
+                             f"variables are {labels}")
+        default = atol.get("default", 1e-14)
+        return np.array([float(atol.get(k, default)) for k in labels])
+    return np.full(len(labels), float(atol))
+
+
+def _check_tolerances(rtol: float, atol) -> None:
+    if not (0 < rtol < 1):
+        raise ValueError(f"rtol = {rtol!r} must satisfy 0 < rtol < 1")
+    values = atol.values() if isinstance(atol, dict) else [atol]
+    if any(not (float(a) > 0) for a in values):
+        raise ValueError(f"atol = {atol!r} must be positive")
+
+
+@dataclass(frozen=True)
+class Rosenbrock:
+    """Compiled Rosenbrock integrator (the default): RODAS5 or RODAS4.
+
+    Parameters
+    ----------
+    method : {"RODAS5", "RODAS4"}
+        RODAS5 (order 5, fourth-order dense output) or RODAS4 (order 4, third-order).
+    rtol : float
+        Relative tolerance.
+    atol : float or dict
+        Absolute tolerance, per variable label if a dict.
+    max_steps : int
+        Step limit before a :class:`SolverError`.
+    """
+
+    method: str = "RODAS5"
+    rtol: float = 1e-8
+    atol: float | dict = 1e-14
+    max_steps: int = 1_000_000
+
+    def __post_init__(self) -> None:
+        if self.method not in ("RODAS5", "RODAS4"):
+            raise ValueError(f"method must be 'RODAS5' or 'RODAS4', got {self.method!r}")
+        _check_tolerances(self.rtol, self.atol)
+        if self.max_steps < 1:
+            raise ValueError(f"max_steps = {self.max_steps!r} must be >= 1")
+
+    def solve(self, system, y0, c, s_out, event_level: float | None = None) -> Solution:
+        from . import rosenbrock as rb
+
+        tab = rb.RODAS5 if self.method == "RODAS5" else rb.RODAS4
+        labels = system.labels()
+        lower = np.array([0.0 if v["nonnegative"] else -np.inf for v in system.variables])
+        Y = np.empty((s_out.size, y0.size))
+        stats = np.zeros(4, dtype=np.int64)
+        result = np.zeros(2)
+        status = rb.bind(system)[0](tab.gamma, float(tab.order), tab.A, tab.C, tab.H, y0, c, s_out,
+                                 self.rtol, _atol_vector(self.atol, labels), lower, 0.0,
+                                 self.max_steps, event_level is not None,
+                                 0.0 if event_level is None else float(event_level), Y, stats,
+                                 result)
+        if status != 0:
+            raise SolverError(f"{self.method} failed ({rb.STATUS[status]}) at clock "
+                              f"{result[0]:.6g} of {s_out[-1]:.6g}")
+        return Solution(Y, dict(zip(("steps", "rejected", "rhs_evaluations",
+                                     "jacobian_evaluations"), stats.tolist(), strict=True)),
+                        result[1])
+
+    def describe(self) -> dict:
+        return {"name": self.method, "rtol": self.rtol, "atol": self.atol}
+
+
+class _Counted:
+    """Python wrappers of the compiled functions that count their calls."""
+
+    def __init__(self, system, c):
+        self.system, self.c = system, c
+        self.nf = self.nj = 0
+        m = system.size
+        self._f = np.empty(m)
+        self._J = np.empty((m, m))
+
+    def f(self, t, y):
+        self.nf += 1
+        out = np.empty_like(self._f)
+        self.system.rhs(np.ascontiguousarray(y, dtype=float), self.c, out)
+        return out
+
+    def jac(self, t, y):
+        self.nj += 1
+        out = np.empty_like(self._J)
+        self.system.jacobian(np.ascontiguousarray(y, dtype=float), self.c, out)
+        return out
+
+
+@dataclass(frozen=True)
+class Scipy:
+    """:func:`scipy.integrate.solve_ivp` with the analytic Jacobian (the reference).
+
+    Parameters
+    ----------
+    method : str
+        ``"Radau"`` (default), ``"BDF"`` or ``"LSODA"``.
+    rtol, atol
+        Tolerances (default: the tight reference ``rtol = 1e-12``).
+    """
+
+    method: str = "Radau"
+    rtol: float = 1e-12
+    atol: float | dict = 1e-20
+
+    def __post_init__(self) -> None:
+        if self.method not in ("Radau", "BDF", "LSODA"):
+            raise ValueError(f"method must be 'Radau', 'BDF' or 'LSODA', got {self.method!r}")
+        _check_tolerances(self.rtol, self.atol)
+
+    def solve(self, system, y0, c, s_out, event_level: float | None = None) -> Solution:
+        from scipy.integrate import solve_ivp
+
+        fn = _Counted(system, c)
+        events = None
+        if event_level is not None:
+            def crossing(t, y):
+                return system.shear_stress(np.ascontiguousarray(y), c) - event_level
+            crossing.direction = 1.0
+            events = [crossing]
+        sol = solve_ivp(fn.f, (s_out[0], s_out[-1]), y0, method=self.method, t_eval=s_out,
+                        jac=fn.jac, rtol=self.rtol,
+                        atol=_atol_vector(self.atol, system.labels()), events=events)
+        if not sol.success:
+            raise SolverError(f"solve_ivp {self.method} failed at clock {sol.t[-1]:.6g} of "
+                              f"{s_out[-1]:.6g}: {sol.message}")
+        event = np.nan
+        if events is not None and sol.t_events[0].size:
+            event = float(sol.t_events[0][0])
+        return Solution(sol.y.T.copy(), {"lu_decompositions": int(sol.nlu),
+                                         "rhs_evaluations": fn.nf,
+                                         "jacobian_evaluations": fn.nj}, event)
+
+    def describe(self) -> dict:
+        return {"name": f"solve_ivp-{self.method}", "rtol": self.rtol, "atol": self.atol}
+
+
+@dataclass(frozen=True)
+class Odeint:
+    """:func:`scipy.integrate.odeint` (LSODA, Fortran) with the analytic Jacobian."""
+
+    rtol: float = 1e-10
+    atol: float | dict = 1e-20
+
+    def __post_init__(self) -> None:
+        _check_tolerances(self.rtol, self.atol)
+
+    def solve(self, system, y0, c, s_out, event_level: float | None = None) -> Solution:
+        from scipy.integrate import odeint
+
+        if event_level is not None:
+            raise ValueError("Odeint does not locate events; use Rodas4 or Scipy")
+        fn = _Counted(system, c)
+        y, info = odeint(fn.f, y0, s_out, Dfun=fn.jac, tfirst=True, rtol=self.rtol,
+                         atol=_atol_vector(self.atol, system.labels()), full_output=True,
+                         mxstep=1_000_000)
+        if info["message"] != "Integration successful.":
+            raise SolverError(f"odeint failed: {info['message']}")
+        return Solution(y, {"steps": int(info["nst"][-1]), "rhs_evaluations": fn.nf,
+                            "jacobian_evaluations": fn.nj})
+
+    def describe(self) -> dict:
+        return {"name": "odeint", "rtol": self.rtol, "atol": self.atol}
+
+
+DEFAULT = Rosenbrock()

@@ -1,0 +1,344 @@
+"""Compiled, L-stable, stiffly accurate Rosenbrock methods: RODAS4 and RODAS5.
+
+Hairer & Wanner, *Solving ODEs II*, 2nd ed., Sec. IV.7, in the W-transformed form of
+``rodas.f``: per step one Jacobian, one LU factorisation of ``I/(h gamma) - J`` and one
+right-hand side per stage; the last stage gives the embedded error estimate and the
+method's continuous extension gives dense output.
+
+================  ======  =====  =============  =====================================
+method            stages  order  dense output   coefficients
+================  ======  =====  =============  =====================================
+RODAS4            6       4(3)   order 3        Hairer & Wanner (1996)
+RODAS5            8       5(4)   order 4        Di Marzo (1993)
+================  ======  =====  =============  =====================================
+
+The whole loop (steps, step-size control, dense output, event location) runs in numba.
+The model enters as first-class functions of the fixed signatures in
+:mod:`rheoframe.solvers.signatures`, so one compiled kernel (cached on disk) serves every
+model; :func:`bind` makes small per-system entry points that avoid re-resolving those
+function arguments on every call.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, types
+
+from .signatures import MATRIX_FUNCTION, SCALAR_FUNCTION, VECTOR_FUNCTION
+
+__all__ = ["Tableau", "RODAS4", "RODAS5", "rosenbrock_kernel", "bind", "STATUS"]
+
+#: Kernel return codes.
+STATUS = {0: "success", 1: "maximum number of steps reached", 2: "step size underflow",
+          3: "non-finite state"}
+
+
+@dataclass(frozen=True, eq=False)
+class Tableau:
+    """Coefficients of a stiffly accurate Rosenbrock method in W-transformed form.
+
+    Stage ``i`` is ``(I/(h gamma) - J) k_i = f(y + sum_j A[i, j] k_j) + sum_j C[i, j] k_j / h``;
+    the new solution is the last stage point plus ``k_last``, ``k_last`` is the error
+    estimate, and ``d_r = sum_j H[r, j] k_j`` define the dense output
+    ``(1 - t) y0 + t (y1 + (1 - t)(d_0 + t (d_1 + t d_2)))``.
+    """
+
+    name: str
+    gamma: float
+    A: np.ndarray
+    C: np.ndarray
+    H: np.ndarray
+    order: int
+
+
+def _lower(rows, n):
+    out = np.zeros((n, n))
+    for i, row in enumerate(rows):
+        out[i, :len(row)] = row
+    return out
+
+
+RODAS4 = Tableau(
+    "RODAS4", 0.25,
+    _lower([[], [1.544], [0.9466785280815826, 0.2557011698983284],
+            [3.314825187068521, 2.896124015972201, 0.9986419139977817],
+            [1.221224509226641, 6.019134481288629, 12.53708332932087, -0.687886036105895],
+            [1.221224509226641, 6.019134481288629, 12.53708332932087, -0.687886036105895, 1.0]],
+           6),
+    _lower([[], [-5.6688], [-2.430093356833875, -0.2063599157091915],
+            [-0.1073529058151375, -9.594562251023355, -20.47028614809616],
+            [7.496443313967647, -10.24680431464352, -33.99990352819905, 11.7089089320616],
+            [8.083246795921522, -7.981132988064893, -31.52159432874371, 16.31930543123136,
+             -6.058818238834054]], 6),
+    np.array([[10.12623508344586, -7.487995877610167, -34.80091861555747, -7.992771707568823,
+               1.025137723295662, 0.0],
+              [-0.6762803392801253, 6.087714651680015, 16.43084320892478, 24.76722511418386,
+               -6.594389125716872, 0.0],
+              [0.0] * 6]),
+    4,
+)
+
+_R5_A6 = [-14.09640773051259, 6.925207756232704, -41.47510893210728, 2.343771018586405,
+          24.13215229196062]
+RODAS5 = Tableau(
+    "RODAS5", 0.19,
+    _lower([[], [2.0], [3.040894194418781, 1.041747909077569],
+            [2.576417536461461, 1.62208306077664, -0.9089668560264532],
+            [2.760842080225597, 1.446624659844071, -0.3036980084553738, 0.2877498600325443],
+            _R5_A6, _R5_A6 + [1.0], _R5_A6 + [1.0, 1.0]], 8),
+    _lower([[], [-10.31323885133993], [-21.04823117650003, -7.234992135176716],
+            [32.22751541853323, -4.943732386540191, 19.44922031041879],
+            [-20.69865579590063, -8.816374604402768, 1.260436877740897, -0.7495647613787146],
+            [-46.22004352711257, -17.49534862857472, -289.6389582892057, 93.60855400400906,
+             318.3822534212147],
+            [34.20013733472935, -14.1553540271769, 57.823356409884, 25.83362985412365,
+             1.408950972071624, -6.551835421242162],
+            [42.57076742291101, -13.80770672017997, 93.98938432427124, 18.77919633714503,
+             -31.5835918722337, -6.685968952921985, -5.810979938412932]], 8),
+    np.array([[27.354592673333357, -6.925207756232857, 26.40037733258859, 0.5635230501052979,
+               -4.699151156849391, -1.6008677469422725, -1.5306074446748028,
+               -1.3929872940716344],
+              [44.19024239501722, 1.3677947663381929e-13, 202.93261852171622, -35.5669339789154,
+               -181.91095152160645, 3.4116351403665033, 2.5793540257308067,
+               2.2435122582734066],
+              [-44.0988150021747, -5.755396159656812e-13, -181.26175034586677,
+               56.99302194811676, 183.21182741427398, -7.480257918273637, -5.792426076169686,
+               -5.32503859794143]]),
+    5,
+)
+
+_V = types.float64[::1]
+_M = types.float64[:, ::1]
+_SIG = types.int64(
+    types.FunctionType(VECTOR_FUNCTION),  # rhs
+    types.FunctionType(MATRIX_FUNCTION),  # jacobian
+    types.FunctionType(SCALAR_FUNCTION),  # event function
+    types.float64, types.float64, _M, _M, _M,  # gamma, order, A, C, H
+    _V, _V, _V,                           # y0, c, s_out
+    types.float64, _V, _V,                # rtol, atol, lower bounds
+    types.float64, types.int64,           # initial step (<= 0: automatic), max steps
+    types.boolean, types.float64,         # use event, event level
+    _M,                                   # Y (n, m) output
+    types.int64[::1],                     # stats: accepted, rejected, rhs, jacobian evaluations
+    _V,                                   # result: [clock reached, event location (nan)]
+)
+
+
+@njit(cache=True)
+def _lu(a, piv):
+    """In-place LU with partial pivoting of a small dense matrix."""
+    m = a.shape[0]
+    for k in range(m):
+        p = k
+        big = abs(a[k, k])
+        for i in range(k + 1, m):
+            if abs(a[i, k]) > big:
+                big = abs(a[i, k])
+                p = i
+        piv[k] = p
+        if p != k:
+            for j in range(m):
+                a[k, j], a[p, j] = a[p, j], a[k, j]
+        if a[k, k] != 0.0:
+            inv = 1.0 / a[k, k]
+            for i in range(k + 1, m):
+                a[i, k] *= inv
+                f = a[i, k]
+                for j in range(k + 1, m):
+                    a[i, j] -= f * a[k, j]
+
+
+@njit(cache=True)
+def _solve(lu, piv, b):
+    """Solve ``lu x = b`` in place (``b`` becomes ``x``)."""
+    m = lu.shape[0]
+    for k in range(m):
+        p = piv[k]
+        if p != k:
+            b[k], b[p] = b[p], b[k]
+    for i in range(m):
+        s = b[i]
+        for j in range(i):
+            s -= lu[i, j] * b[j]
+        b[i] = s
+    for i in range(m - 1, -1, -1):
+        s = b[i]
+        for j in range(i + 1, m):
+            s -= lu[i, j] * b[j]
+        b[i] = s / lu[i, i]
+
+
+@njit(cache=True)
+def _dense(y, ynew, d, theta, out):
+    """Continuous extension at ``theta`` in [0, 1] (Horner form)."""
+    t1 = 1.0 - theta
+    for i in range(y.size):
+        out[i] = t1 * y[i] + theta * (ynew[i] + t1 * (d[0, i] + theta * (d[1, i]
+                                                                         + theta * d[2, i])))
+
+
+@njit(_SIG, cache=True)
+def rosenbrock_kernel(rhs, jacobian, event, gamma, order, A, C, H, y0, c, s_out, rtol, atol, lower,
+                      h_init, max_steps, use_event, event_level, Y, stats, result):
+    """Integrate ``y' = rhs(y)`` from ``s_out[0]`` to ``s_out[-1]``, writing ``Y[i]`` at
+    ``s_out[i]``; returns a :data:`STATUS` code."""
+    m = y0.size
+    n = s_out.size
+    ns = A.shape[0]
+    s = s_out[0]
+    s_end = s_out[-1]
+    y = y0.copy()
+    ynew = np.empty(m)
+    u = np.empty(m)
+    f = np.empty(m)
+    k = np.empty((ns, m))
+    d = np.zeros((3, m))
+    yt = np.empty(m)
+    W = np.empty((m, m))
+    piv = np.empty(m, dtype=np.int64)
+    Y[0, :] = y0
+    iout = 1
+    result[0] = s
+    result[1] = np.nan
+    g_old = event(y, c) - event_level if use_event else 0.0
+    found = False
+    span = s_end - s
+    if span <= 0.0:
+        for i in range(1, n):
+            Y[i, :] = y0
+        return 0
+    if h_init > 0.0:
+        h = min(h_init, span)
+    else:  # Hairer & Wanner's starting-step heuristic (first part)
+        rhs(y, c, f)
+        stats[2] += 1
+        d0 = 0.0
+        d1 = 0.0
+        for j in range(m):
+            sc = atol[j] + rtol * abs(y[j])
+            d0 += (y[j] / sc) ** 2
+            d1 += (f[j] / sc) ** 2
+        d0 = np.sqrt(d0 / m)
+        d1 = np.sqrt(d1 / m)
+        h = 0.01 * d0 / d1 if (d0 > 1e-5 and d1 > 1e-5) else 1e-6 * span
+        h = min(h, span)
+    h_min = 1e-14 * max(abs(s_end), span)
+    expo = -1.0 / order
+    fac_max = 6.0
+    steps = 0
+    while iout < n:
+        if steps >= max_steps:
+            result[0] = s
+            return 1
+        last = s + h >= s_end
+        if last:
+            h = s_end - s
+        if h < h_min:
+            result[0] = s
+            return 2
+        steps += 1
+        jacobian(y, c, W)
+        stats[3] += 1
+        inv = 1.0 / (h * gamma)
+        for i in range(m):
+            for j in range(m):
+                W[i, j] = -W[i, j]
+            W[i, i] += inv
+        _lu(W, piv)
+        for st in range(ns):
+            for j in range(m):
+                acc = y[j]
+                for q in range(st):
+                    acc += A[st, q] * k[q, j]
+                u[j] = acc
+            rhs(u, c, f)
+            for j in range(m):
+                acc = 0.0
+                for q in range(st):
+                    acc += C[st, q] * k[q, j]
+                k[st, j] = f[j] + acc / h
+            _solve(W, piv, k[st])
+        stats[2] += ns
+        err = 0.0
+        violates = False
+        for j in range(m):
+            ynew[j] = u[j] + k[ns - 1, j]
+            sc = atol[j] + rtol * max(abs(y[j]), abs(ynew[j]))
+            err += (k[ns - 1, j] / sc) ** 2
+            if ynew[j] < lower[j] and y[j] >= lower[j]:
+                violates = True
+        err = np.sqrt(err / m)
+        if not np.isfinite(err) or err > 1.0 or violates:
+            stats[1] += 1
+            if np.isfinite(err) and not violates:
+                h *= max(0.2, 0.9 * err ** expo)
+            else:
+                h *= 0.25
+            fac_max = 1.0
+            continue
+        stats[0] += 1
+        for r in range(H.shape[0]):
+            for j in range(m):
+                acc = 0.0
+                for q in range(ns):
+                    acc += H[r, q] * k[q, j]
+                d[r, j] = acc
+        s_new = s_end if last else s + h
+        while iout < n and (last or s_out[iout] <= s_new):
+            theta = min(1.0, max(0.0, (s_out[iout] - s) / h))
+            _dense(y, ynew, d, theta, yt)
+            Y[iout, :] = yt
+            iout += 1
+        if use_event and not found:
+            g_new = event(ynew, c) - event_level
+            if g_old < 0.0 <= g_new:
+                lo = 0.0
+                hi = 1.0
+                for _ in range(60):
+                    mid = 0.5 * (lo + hi)
+                    _dense(y, ynew, d, mid, yt)
+                    if event(yt, c) - event_level < 0.0:
+                        lo = mid
+                    else:
+                        hi = mid
+                result[1] = s + hi * h
+                found = True
+            g_old = g_new
+        y[:] = ynew
+        s = s_new
+        h *= min(fac_max, max(0.2, 0.9 * err ** expo)) if err > 0.0 else fac_max
+        fac_max = 6.0
+    result[0] = s
+    return 0
+
+
+_BOUND: dict = {}
+
+
+def bind(system):
+    """Jitted entry points with ``system``'s functions bound (compiled once per process).
+
+    Passing numba functions from Python costs ~30 µs a call in argument resolution;
+    closures over them resolve that once.  Returns ``(solve, stress_history)``.
+    """
+    key = system.key
+    if key not in _BOUND:
+        rhs, jac, event, stress = (system.rhs, system.jacobian, system.shear_stress,
+                                   system.stress)
+
+        @njit
+        def solve(gamma, order, A, C, H, y0, c, s_out, rtol, atol, lower, h_init, max_steps,
+                  use_event, event_level, Y, stats, result):
+            return rosenbrock_kernel(rhs, jac, event, gamma, order, A, C, H, y0, c, s_out, rtol,
+                                     atol, lower, h_init, max_steps, use_event, event_level, Y,
+                                     stats, result)
+
+        @njit
+        def stress_history(Y, c, out):
+            for i in range(Y.shape[0]):
+                stress(Y[i], c, out[i])
+
+        _BOUND[key] = (solve, stress_history)
+    return _BOUND[key]

@@ -1,0 +1,93 @@
+"""Steady states of continuum models by integration, verified by Newton and stability.
+
+Used when a model has no closed form for a flow (or when asked to check one): integrate
+from rest in growing strain windows; after each window polish the end state with Newton's
+method on ``rhs(y) = 0`` (analytic Jacobian) and accept it only if Newton converges close
+to the integrated state and every Jacobian eigenvalue has a negative real part.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .codegen import parameter_vector
+from .flow import Flow
+from .integrate import _to_fields, _to_unknowns, initial_state, system_for
+from .solvers import DEFAULT, SolverError
+
+__all__ = ["integrate_steady_state"]
+
+
+def _newton(system, y, c, tol: float, max_iter: int = 50):
+    f = np.empty(y.size)
+    J = np.empty((y.size, y.size))
+    x = y.copy()
+    for _ in range(max_iter):
+        system.rhs(x, c, f)
+        system.jacobian(x, c, J)
+        dx = np.linalg.solve(J, -f)
+        x += dx
+        if np.all(np.abs(dx) <= tol * (np.abs(x) + 1e-300)):
+            system.rhs(x, c, f)
+            system.jacobian(x, c, J)
+            return x, J
+    return None, None
+
+
+def integrate_steady_state(model, flow: Flow, *, solver=None, window: float = 20.0,
+                           max_strain: float = 1e5, tol: float = 1e-10):
+    """Steady state of ``model`` under ``flow`` reached from rest by integration.
+
+    Parameters
+    ----------
+    model : ConstitutiveModel
+    flow : Flow
+        Steady flow, ``flow.rate > 0``.
+    solver : Solver, optional
+        Integrator for the windows (default :class:`~rheoframe.solvers.Rosenbrock`).
+    window : float
+        First strain window; each further window doubles the strain reached.
+    max_strain : float
+        Give up (``SolverError``) past this strain.
+    tol : float
+        Relative Newton tolerance; the integrated state must agree with the Newton root to
+        ``sqrt(tol)`` relative for it to count as reached.
+
+    Returns
+    -------
+    y : ndarray
+        Steady unknowns of the derived system.
+    system, c
+        The compiled system and parameter vector used.
+    strain : float
+        Strain integrated before acceptance.
+    """
+    if flow.rate <= 0:
+        raise ValueError(f"flow rate must be > 0, got {flow.rate!r}")
+    solver = DEFAULT if solver is None else solver
+    state = initial_state(model, None)
+    system = system_for(model, flow, state)
+    params = model.parameters
+    c = parameter_vector(system, params, flow.rate)
+    y = _to_unknowns(system, state, params, flow.rate)
+    start, end = 0.0, window
+    while start < max_strain:
+        y = solver.solve(system, y, c, np.array([start, end])).y[-1].copy()
+        root, J = _newton(system, y, c, tol)
+        if root is not None:
+            close = np.all(np.abs(root - y) <= np.sqrt(tol) * (np.abs(root) + np.sqrt(tol)))
+            if close and np.all(np.linalg.eigvals(J).real < 0):
+                return root, system, c, end
+        start, end = end, 2 * end
+    raise SolverError(f"{model!r}: no steady {flow.kind} state at rate {flow.rate:g} "
+                      f"reached by strain {start:g}")
+
+
+def steady_fields(model, system, Y: np.ndarray, c: np.ndarray, rate: float):
+    """Stress ``(n, 2, 2)`` and fields of steady unknowns ``Y`` (n, m)."""
+    from .solvers.rosenbrock import bind
+
+    Y = np.ascontiguousarray(Y)
+    stress = np.empty((Y.shape[0], 2, 2))
+    bind(system)[1](Y, c, stress)
+    return stress, _to_fields(model, system, Y, model.parameters, rate)
