@@ -43,8 +43,11 @@ class Maxwell(ConstitutiveModel):
         for n, r in enumerate(rates):
             L = r * shape
             A = np.stack([(L @ S + S @ L.T - S / lam).ravel() for S in basis], axis=1)
-            sigma[n] = np.linalg.solve(A, -(L + L.T).ravel()).reshape(2, 2)
-            if np.linalg.eigvalsh(sigma[n] + np.eye(2)).min() <= 0:
+            try:
+                sigma[n] = np.linalg.solve(A, -(L + L.T).ravel()).reshape(2, 2)
+            except np.linalg.LinAlgError:
+                sigma[n] = np.nan
+            if not np.linalg.eigvalsh(sigma[n] + np.eye(2)).min() > 0:
                 raise ValueError(f"Maxwell has no steady {kind} at rate {r:g}: "
                                  f"rate * relaxation_time = {r * lam:g} is past the divergence")
         return self.modulus * sigma, {"orientation": sigma}

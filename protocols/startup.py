@@ -42,6 +42,7 @@ class Startup:
     strain: float
     n: int = 2001
     threshold: float | None = None
+    stop_at_threshold: bool = False
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.rate) and self.rate > 0):
@@ -50,6 +51,8 @@ class Startup:
             raise ValueError(f"strain = {self.strain!r} must be a finite number > 0")
         if int(self.n) != self.n or self.n < 2:
             raise ValueError(f"n = {self.n!r} must be an integer >= 2")
+        if self.stop_at_threshold and self.threshold is None:
+            raise ValueError("stop_at_threshold needs a threshold")
 
     @property
     def flow(self) -> Flow:
@@ -63,6 +66,7 @@ class Startup:
         """Run on any material (``respond(flow, times, **options)``)."""
         if self.threshold is not None:
             options.setdefault("events", {"shear_stress": self.threshold})
+            options.setdefault("stop_at_event", self.stop_at_threshold)
         response = material.respond(self.flow, self.times(), **options)
         response.info["protocol"] = {"name": "Startup", "rate": self.rate,
                                      "strain": self.strain, "n": int(self.n),

@@ -12,7 +12,7 @@ import numpy as np
 from .codegen import compiled_system, parameter_vector
 from .flow import Flow
 from .response import Response
-from .solvers import DEFAULT, SolverError
+from .solvers import DEFAULT, Event, SolverError
 from .solvers.rosenbrock import bind
 
 __all__ = ["integrate", "initial_state", "system_for"]
@@ -88,19 +88,20 @@ def _to_fields(model, system, Y: np.ndarray, parameters: dict, rate: float) -> d
     return fields
 
 
-def integrate(model, flow: Flow, times, *, solver=None, initial=None, events=None) -> Response:
+def integrate(model, flow: Flow, times, *, solver=None, initial=None, events=None,
+              stop_at_event: bool = False) -> Response:
     """Integrate ``model`` under ``flow`` (see :meth:`ConstitutiveModel.respond`)."""
     if flow.rate <= 0:
         raise ValueError(f"flow rate must be > 0 for a transient response, got {flow.rate!r} "
                          f"(reverse the flow by rotating the frame instead)")
     times = _check_times(times)
     solver = DEFAULT if solver is None else solver
-    level = None
+    event = None
     if events:
         unknown = set(events) - {"shear_stress"}
         if unknown:
             raise ValueError(f"unknown events {sorted(unknown)}; supported: ['shear_stress']")
-        level = float(events["shear_stress"])
+        event = Event(float(events["shear_stress"]), bool(stop_at_event))
     state = initial_state(model, initial)
     system = system_for(model, flow, state)
     params = model.parameters
@@ -108,7 +109,7 @@ def integrate(model, flow: Flow, times, *, solver=None, initial=None, events=Non
     y0 = _to_unknowns(system, state, params, flow.rate)
     strain = flow.rate * times
     try:
-        sol = solver.solve(system, y0, c, strain, level)
+        sol = solver.solve(system, y0, c, strain, event)
     except SolverError as exc:
         raise SolverError(f"{model!r} under {flow.kind} at rate {flow.rate:g}: {exc}") from None
     stress = np.empty((times.size, 2, 2))
@@ -116,8 +117,9 @@ def integrate(model, flow: Flow, times, *, solver=None, initial=None, events=Non
     info = {"solver": solver.describe(), "stats": sol.stats,
             "variables": system.labels(),
             "pruned": [f"{v['field']}_{v['component']}" for v in system.pruned]}
-    if level is not None:
-        info["events"] = {"shear_stress": {"level": level, "strain": float(sol.event)}}
+    if event is not None:
+        info["events"] = {"shear_stress": {"level": event.level, "strain": float(sol.event),
+                                           "terminal": event.terminal}}
     return Response(stress=stress, fields=_to_fields(model, system, sol.y, params, flow.rate),
                     parameters=params, model=type(model).__name__, flow=flow.to_dict(),
                     info=info, time=times, strain=strain)

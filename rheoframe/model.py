@@ -25,9 +25,9 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from .codegen import parameter_vector
 from .fields import Parameter, Scalar, SymmetricTensor
 from .flow import Flow
-from .codegen import parameter_vector
 from .material import Material, SteadyState
 from .response import Response
 
@@ -135,7 +135,7 @@ class ConstitutiveModel(Material):
     # --- the material interface ------------------------------------------------------------
 
     def respond(self, flow: Flow, times: np.ndarray, *, solver=None, initial=None,
-                events=None) -> Response:
+                events=None, stop_at_event: bool = False) -> Response:
         """Integrate the response to ``flow`` switched on at ``t = 0``.
 
         Parameters
@@ -152,10 +152,14 @@ class ConstitutiveModel(Material):
         events : dict, optional
             ``{"shear_stress": level}`` locates the first strain at which the shear stress
             rises through ``level``; reported in ``Response.info["events"]``.
+        stop_at_event : bool
+            Stop integrating at the event (later outputs are nan): skips work a run that
+            only wants the event does not need.
         """
         from .integrate import integrate
 
-        return integrate(self, flow, times, solver=solver, initial=initial, events=events)
+        return integrate(self, flow, times, solver=solver, initial=initial, events=events,
+                         stop_at_event=stop_at_event)
 
     def steady_states(self, kind: str, rates, *, method: str = "auto", solver=None):
         """Steady states under a steady flow of type ``kind`` at each of ``rates``.

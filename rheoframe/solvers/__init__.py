@@ -12,11 +12,22 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Solution", "SolverError", "Rosenbrock", "Scipy", "Odeint", "DEFAULT"]
+__all__ = ["Event", "Solution", "SolverError", "Rosenbrock", "Scipy", "Odeint", "DEFAULT"]
 
 
 class SolverError(RuntimeError):
     """An integration failed; the message names the model, parameters and clock reached."""
+
+
+@dataclass(frozen=True)
+class Event:
+    """Locate the first upward crossing of the shear stress through ``level``.
+
+    With ``terminal`` the integration stops there and later outputs are nan.
+    """
+
+    level: float
+    terminal: bool = False
 
 
 @dataclass
@@ -71,12 +82,17 @@ class Rosenbrock:
         Absolute tolerance, per variable label if a dict.
     max_steps : int
         Step limit before a :class:`SolverError`.
+    first_step, max_step : float
+        Initial step (default: automatic) and largest step, in the integration clock.
+        ``first_step = max_step = h`` with a loose tolerance gives fixed steps.
     """
 
     method: str = "RODAS5"
-    rtol: float = 1e-8
+    rtol: float = 1e-7
     atol: float | dict = 1e-14
     max_steps: int = 1_000_000
+    first_step: float | None = None
+    max_step: float = np.inf
 
     def __post_init__(self) -> None:
         if self.method not in ("RODAS5", "RODAS4"):
@@ -84,8 +100,10 @@ class Rosenbrock:
         _check_tolerances(self.rtol, self.atol)
         if self.max_steps < 1:
             raise ValueError(f"max_steps = {self.max_steps!r} must be >= 1")
+        if not self.max_step > 0 or (self.first_step is not None and not self.first_step > 0):
+            raise ValueError("first_step and max_step must be > 0")
 
-    def solve(self, system, y0, c, s_out, event_level: float | None = None) -> Solution:
+    def solve(self, system, y0, c, s_out, event: Event | None = None) -> Solution:
         from . import rosenbrock as rb
 
         tab = rb.RODAS5 if self.method == "RODAS5" else rb.RODAS4
@@ -95,10 +113,10 @@ class Rosenbrock:
         stats = np.zeros(4, dtype=np.int64)
         result = np.zeros(2)
         status = rb.bind(system)[0](tab.gamma, float(tab.order), tab.A, tab.C, tab.H, y0, c, s_out,
-                                 self.rtol, _atol_vector(self.atol, labels), lower, 0.0,
-                                 self.max_steps, event_level is not None,
-                                 0.0 if event_level is None else float(event_level), Y, stats,
-                                 result)
+                                 self.rtol, _atol_vector(self.atol, labels), lower,
+                                 self.first_step or 0.0, float(self.max_step), self.max_steps,
+                                 0 if event is None else 1 + event.terminal,
+                                 0.0 if event is None else float(event.level), Y, stats, result)
         if status != 0:
             raise SolverError(f"{self.method} failed ({rb.STATUS[status]}) at clock "
                               f"{result[0]:.6g} of {s_out[-1]:.6g}")
@@ -154,15 +172,16 @@ class Scipy:
             raise ValueError(f"method must be 'Radau', 'BDF' or 'LSODA', got {self.method!r}")
         _check_tolerances(self.rtol, self.atol)
 
-    def solve(self, system, y0, c, s_out, event_level: float | None = None) -> Solution:
+    def solve(self, system, y0, c, s_out, event: Event | None = None) -> Solution:
         from scipy.integrate import solve_ivp
 
         fn = _Counted(system, c)
         events = None
-        if event_level is not None:
+        if event is not None:
             def crossing(t, y):
-                return system.shear_stress(np.ascontiguousarray(y), c) - event_level
+                return system.shear_stress(np.ascontiguousarray(y), c) - event.level
             crossing.direction = 1.0
+            crossing.terminal = event.terminal
             events = [crossing]
         sol = solve_ivp(fn.f, (s_out[0], s_out[-1]), y0, method=self.method, t_eval=s_out,
                         jac=fn.jac, rtol=self.rtol,
@@ -170,12 +189,13 @@ class Scipy:
         if not sol.success:
             raise SolverError(f"solve_ivp {self.method} failed at clock {sol.t[-1]:.6g} of "
                               f"{s_out[-1]:.6g}: {sol.message}")
-        event = np.nan
+        located = np.nan
         if events is not None and sol.t_events[0].size:
-            event = float(sol.t_events[0][0])
-        return Solution(sol.y.T.copy(), {"lu_decompositions": int(sol.nlu),
-                                         "rhs_evaluations": fn.nf,
-                                         "jacobian_evaluations": fn.nj}, event)
+            located = float(sol.t_events[0][0])
+        y = np.full((s_out.size, y0.size), np.nan)
+        y[:sol.y.shape[1]] = sol.y.T
+        return Solution(y, {"lu_decompositions": int(sol.nlu), "rhs_evaluations": fn.nf,
+                            "jacobian_evaluations": fn.nj}, located)
 
     def describe(self) -> dict:
         return {"name": f"solve_ivp-{self.method}", "rtol": self.rtol, "atol": self.atol}
@@ -191,11 +211,11 @@ class Odeint:
     def __post_init__(self) -> None:
         _check_tolerances(self.rtol, self.atol)
 
-    def solve(self, system, y0, c, s_out, event_level: float | None = None) -> Solution:
+    def solve(self, system, y0, c, s_out, event: Event | None = None) -> Solution:
         from scipy.integrate import odeint
 
-        if event_level is not None:
-            raise ValueError("Odeint does not locate events; use Rodas4 or Scipy")
+        if event is not None:
+            raise ValueError("Odeint does not locate events; use Rosenbrock or Scipy")
         fn = _Counted(system, c)
         y, info = odeint(fn.f, y0, s_out, Dfun=fn.jac, tfirst=True, rtol=self.rtol,
                          atol=_atol_vector(self.atol, system.labels()), full_output=True,

@@ -118,8 +118,8 @@ _SIG = types.int64(
     types.float64, types.float64, _M, _M, _M,  # gamma, order, A, C, H
     _V, _V, _V,                           # y0, c, s_out
     types.float64, _V, _V,                # rtol, atol, lower bounds
-    types.float64, types.int64,           # initial step (<= 0: automatic), max steps
-    types.boolean, types.float64,         # use event, event level
+    types.float64, types.float64, types.int64,  # first step (<= 0: automatic), max step, steps
+    types.int64, types.float64,           # event: 0 none, 1 locate, 2 locate and stop; level
     _M,                                   # Y (n, m) output
     types.int64[::1],                     # stats: accepted, rejected, rhs, jacobian evaluations
     _V,                                   # result: [clock reached, event location (nan)]
@@ -181,7 +181,7 @@ def _dense(y, ynew, d, theta, out):
 
 @njit(_SIG, cache=True)
 def rosenbrock_kernel(rhs, jacobian, event, gamma, order, A, C, H, y0, c, s_out, rtol, atol, lower,
-                      h_init, max_steps, use_event, event_level, Y, stats, result):
+                      h_init, h_max, max_steps, use_event, event_level, Y, stats, result):
     """Integrate ``y' = rhs(y)`` from ``s_out[0]`` to ``s_out[-1]``, writing ``Y[i]`` at
     ``s_out[i]``; returns a :data:`STATUS` code."""
     m = y0.size
@@ -202,7 +202,7 @@ def rosenbrock_kernel(rhs, jacobian, event, gamma, order, A, C, H, y0, c, s_out,
     iout = 1
     result[0] = s
     result[1] = np.nan
-    g_old = event(y, c) - event_level if use_event else 0.0
+    g_old = event(y, c) - event_level if use_event > 0 else 0.0
     found = False
     span = s_end - s
     if span <= 0.0:
@@ -210,7 +210,7 @@ def rosenbrock_kernel(rhs, jacobian, event, gamma, order, A, C, H, y0, c, s_out,
             Y[i, :] = y0
         return 0
     if h_init > 0.0:
-        h = min(h_init, span)
+        h = min(h_init, span, h_max)
     else:  # Hairer & Wanner's starting-step heuristic (first part)
         rhs(y, c, f)
         stats[2] += 1
@@ -223,7 +223,7 @@ def rosenbrock_kernel(rhs, jacobian, event, gamma, order, A, C, H, y0, c, s_out,
         d0 = np.sqrt(d0 / m)
         d1 = np.sqrt(d1 / m)
         h = 0.01 * d0 / d1 if (d0 > 1e-5 and d1 > 1e-5) else 1e-6 * span
-        h = min(h, span)
+        h = min(h, span, h_max)
     h_min = 1e-14 * max(abs(s_end), span)
     expo = -1.0 / order
     fac_max = 6.0
@@ -286,12 +286,15 @@ def rosenbrock_kernel(rhs, jacobian, event, gamma, order, A, C, H, y0, c, s_out,
                     acc += H[r, q] * k[q, j]
                 d[r, j] = acc
         s_new = s_end if last else s + h
+        if s_end - s_new <= h_min:   # round-off short of the end: this step ends there
+            last = True
+            s_new = s_end
         while iout < n and (last or s_out[iout] <= s_new):
             theta = min(1.0, max(0.0, (s_out[iout] - s) / h))
             _dense(y, ynew, d, theta, yt)
             Y[iout, :] = yt
             iout += 1
-        if use_event and not found:
+        if use_event > 0 and not found:
             g_new = event(ynew, c) - event_level
             if g_old < 0.0 <= g_new:
                 lo = 0.0
@@ -305,10 +308,17 @@ def rosenbrock_kernel(rhs, jacobian, event, gamma, order, A, C, H, y0, c, s_out,
                         hi = mid
                 result[1] = s + hi * h
                 found = True
+                if use_event == 2:   # terminal: outputs past the event are nan
+                    for i in range(iout, n):
+                        if s_out[i] > result[1]:
+                            Y[i, :] = np.nan
+                    result[0] = result[1]
+                    return 0
             g_old = g_new
         y[:] = ynew
         s = s_new
         h *= min(fac_max, max(0.2, 0.9 * err ** expo)) if err > 0.0 else fac_max
+        h = min(h, h_max)
         fac_max = 6.0
     result[0] = s
     return 0
@@ -329,11 +339,11 @@ def bind(system):
                                    system.stress)
 
         @njit
-        def solve(gamma, order, A, C, H, y0, c, s_out, rtol, atol, lower, h_init, max_steps,
-                  use_event, event_level, Y, stats, result):
+        def solve(gamma, order, A, C, H, y0, c, s_out, rtol, atol, lower, h_init, h_max,
+                  max_steps, use_event, event_level, Y, stats, result):
             return rosenbrock_kernel(rhs, jac, event, gamma, order, A, C, H, y0, c, s_out, rtol,
-                                     atol, lower, h_init, max_steps, use_event, event_level, Y,
-                                     stats, result)
+                                     atol, lower, h_init, h_max, max_steps, use_event,
+                                     event_level, Y, stats, result)
 
         @njit
         def stress_history(Y, c, out):

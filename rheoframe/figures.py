@@ -1,0 +1,149 @@
+"""The main job: the continuum half of the paper's figures, as PNG + CSV per panel.
+
+* Fig. 1 (``gd = 1e-6``, the quasistatic limit): stress vs strain for ``p0 = 3.80..4.10``;
+  the linear modulus ``G0`` and the stiffening strain ``gamma_c`` (first strain where the
+  stress exceeds ``1e-5``) vs ``p0``; the steady stress vs ``p0``.
+* Fig. 2, right column (``gd = 1e-3``, ``p0 = 3.50..4.00``): stress, ``sigma_xy`` and ``p``
+  vs strain.
+* Fig. 3, right column: steady stress, ``sigma_xy`` and ``p`` vs rate.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .flow import Flow
+from .models import TissueModel
+from .protocols import FlowCurve, Startup
+
+__all__ = ["Panel", "figure_data", "write_figures", "GAMMA_C_LEVEL"]
+
+GAMMA_C_LEVEL = 1e-5
+FIG1_P0 = np.round(np.arange(3.80, 4.1001, 0.05), 2)
+FIG1B_P0 = np.round(np.arange(3.60, 4.1201, 0.02), 2)
+FIG2_P0 = np.round(np.arange(3.50, 4.0001, 0.05), 2)
+RATES = np.logspace(-6, 1, 71)
+
+
+@dataclass
+class Panel:
+    """One panel: named columns (first is the x axis) and how to draw them."""
+
+    name: str
+    title: str
+    columns: dict
+    xlabel: str
+    ylabel: str
+    logx: bool = False
+    logy: bool = False
+    style: dict | None = None
+
+
+def _curves(x_name, x, p0s, ys):
+    cols = {x_name: x}
+    cols.update({f"p0={p0:.2f}": y for p0, y in zip(p0s, ys, strict=True)})
+    return cols
+
+
+def figure_data(n: int = 2001, solver=None, strain: float = 10.0) -> list[Panel]:
+    """Compute every panel (no plotting).
+
+    Parameters
+    ----------
+    n : int
+        Outputs per startup curve.
+    solver : Solver, optional
+        Integrator (default: :class:`~rheoframe.solvers.Rosenbrock`).
+    strain : float
+        Final strain of the startup curves.
+    """
+    opts = {} if solver is None else {"solver": solver}
+    panels = []
+    # Fig. 1: slow shear
+    runs = [Startup(1e-6, strain, n).run(TissueModel(p0=p0), **opts) for p0 in FIG1_P0]
+    panels.append(Panel("fig1a_stress_strain", "Fig. 1a: gd = 1e-6",
+                        _curves("strain", runs[0].strain, FIG1_P0,
+                                [r.shear_stress for r in runs]), "strain", "shear stress"))
+    g0, gc = [], []
+    for p0 in FIG1B_P0:
+        m = TissueModel(p0=p0)
+        g0.append(m.tangent_modulus(Flow.simple_shear(1e-6))[0, 1])
+        r = Startup(1e-6, strain, 2, threshold=GAMMA_C_LEVEL, stop_at_threshold=True).run(
+            m, **opts)
+        gc.append(r.info["events"]["shear_stress"]["strain"])
+    panels.append(Panel("fig1b_modulus_critical_strain", "Fig. 1b: G0 (dashed), gamma_c",
+                        {"p0": FIG1B_P0, "G0": np.array(g0), "gamma_c": np.array(gc)},
+                        "p0", "G0, gamma_c", style={"G0": "--"}))
+    steady = [FlowCurve([1e-6]).run(TissueModel(p0=p0)).shear_stress[0] for p0 in FIG1B_P0]
+    panels.append(Panel("fig1c_steady_stress", "Fig. 1c: steady stress, gd = 1e-6",
+                        {"p0": FIG1B_P0, "steady_stress": np.array(steady)}, "p0",
+                        "steady shear stress"))
+    # Fig. 2, right: startup at gd = 1e-3
+    runs = [Startup(1e-3, strain, n).run(TissueModel(p0=p0), **opts) for p0 in FIG2_P0]
+    for key, label, get in (("stress", "shear stress", lambda r: r.shear_stress),
+                            ("orientation", "sigma_xy", lambda r: r["orientation"][:, 0, 1]),
+                            ("perimeter", "p", lambda r: r["perimeter"])):
+        panels.append(Panel(f"fig2_{key}", f"Fig. 2 (right): {label}, gd = 1e-3",
+                            _curves("strain", runs[0].strain, FIG2_P0, [get(r) for r in runs]),
+                            "strain", label))
+    # Fig. 3, right: flow curves
+    curves = [FlowCurve(RATES).run(TissueModel(p0=p0)) for p0 in FIG2_P0]
+    for key, label, get in (("stress", "steady shear stress", lambda f: f.shear_stress),
+                            ("orientation", "steady sigma_xy",
+                             lambda f: f["orientation"][:, 0, 1]),
+                            ("perimeter", "steady p", lambda f: f["perimeter"])):
+        panels.append(Panel(f"fig3_{key}", f"Fig. 3 (right): {label}",
+                            _curves("rate", RATES, FIG2_P0, [get(f) for f in curves]),
+                            "shear rate", label, logx=True, logy=True))
+    return panels
+
+
+def _plot(panel: Panel, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    x_name, *names = panel.columns
+    x = panel.columns[x_name]
+    fig, ax = plt.subplots(figsize=(4.5, 3.4), layout="constrained")
+    colors = plt.cm.viridis(np.linspace(0, 0.95, max(len(names), 1)))
+    for color, name in zip(colors, names, strict=True):
+        style = (panel.style or {}).get(name, "-")
+        ax.plot(x, panel.columns[name], style, color=color, lw=1.2, label=name)
+    ax.set(xlabel=panel.xlabel, ylabel=panel.ylabel, title=panel.title)
+    if panel.logx:
+        ax.set_xscale("log")
+    if panel.logy:
+        ax.set_yscale("log")
+    ax.legend(fontsize=6, ncol=2, frameon=False)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write_figures(out: str | Path, n: int = 2001) -> list[Path]:
+    """Compute, then write ``<panel>.csv`` and ``<panel>.png`` under ``out``."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for panel in figure_data(n=n):
+        cols = panel.columns
+        csv = out / f"{panel.name}.csv"
+        np.savetxt(csv, np.column_stack(list(cols.values())), delimiter=",",
+                   header=",".join(cols), comments="")
+        png = out / f"{panel.name}.png"
+        _plot(panel, png)
+        written += [csv, png]
+    return written
+
+
+def main(out: str | Path, n: int = 2001) -> None:
+    """Console entry: write the figures and say where and how long."""
+    start = time.perf_counter()
+    written = write_figures(out, n=n)
+    print(f"wrote {len(written)} files ({len(written) // 2} panels, PNG + CSV) to "
+          f"{Path(out).resolve()} in {time.perf_counter() - start:.2f} s")
