@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import hashlib
 import importlib.util
-import inspect
 import os
 import sys
 import tempfile
@@ -81,17 +80,52 @@ def _label(v: dict) -> str:
     return v["field"] if v["component"] is None else f"{v['field']}_{v['component']}"
 
 
+def _code_digest(code, h) -> None:
+    """Feed a code object (and the code objects nested in it) to ``h``."""
+    h.update(code.co_code)
+    h.update(repr(code.co_names).encode())
+    for const in code.co_consts:
+        if hasattr(const, "co_code"):
+            _code_digest(const, h)
+        else:
+            h.update(repr(const).encode())
+
+
+def _model_fingerprint(model_cls, h) -> None:
+    """What the derived equations depend on: the source files of the model's classes and
+    of the module-level helpers they use, or, for classes defined interactively (no file),
+    the bytecode of their laws and the declarations."""
+    files = set()
+    for klass in model_cls.__mro__:
+        if klass.__name__ in ("ConstitutiveModel", "Material", "ABC", "object"):
+            continue
+        module = sys.modules.get(klass.__module__)
+        path = getattr(module, "__file__", None)
+        if path is None:
+            for name in ("evolution", "stress"):
+                _code_digest(getattr(klass, name).__code__, h)
+            h.update(repr(sorted(vars(klass).get("_field_specs", {}).items())).encode())
+            h.update(repr(sorted(vars(klass).get("_parameter_specs", {}).items())).encode())
+            continue
+        files.add(path)
+        package = klass.__module__.split(".")[0]
+        for value in vars(module).values():      # helpers imported from the same package
+            origin = getattr(value, "__module__", None) or ""
+            helper = sys.modules.get(origin)
+            if callable(value) and origin.split(".")[0] == package and hasattr(helper,
+                                                                               "__file__"):
+                files.add(helper.__file__)
+    for path in sorted(files):
+        h.update(Path(path).read_bytes())
+
+
 def _key(model_cls, shape, clock: str, zero: frozenset) -> str:
     h = hashlib.sha256()
     here = Path(__file__).parent
     for name in _FRAMEWORK_FILES:
         h.update((here / name).read_bytes())
     h.update(f"{model_cls.__module__}.{model_cls.__qualname__}".encode())
-    for klass in model_cls.__mro__:
-        if klass.__module__.startswith(("builtins", "abc")) or klass.__name__ in (
-                "ConstitutiveModel", "Material"):
-            continue
-        h.update(inspect.getsource(klass).encode())
+    _model_fingerprint(model_cls, h)
     h.update(repr((shape, clock, sorted(zero))).encode())
     return h.hexdigest()[:20]
 
