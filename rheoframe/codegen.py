@@ -130,20 +130,20 @@ def _key(model_cls, shape, clock: str, zero: frozenset) -> str:
     return h.hexdigest()[:20]
 
 
-def compiled_system(model_cls, flow, clock: str = "strain",
-                    zero: frozenset = frozenset()) -> CompiledSystem:
-    """The compiled system for a model class, a :class:`~rheoframe.flow.Flow` pattern and
-    the initially-zero components."""
-    memo_key = (model_cls, flow.shape, clock, frozenset(zero))
+def compiled_system(model_cls, flow, clock: str = "strain", zero: frozenset = frozenset(),
+                    waveform: str = "constant") -> CompiledSystem:
+    """The compiled system for a model class, a :class:`~rheoframe.flow.Flow` pattern, a
+    clock, the initially-zero components and the rate's waveform."""
+    memo_key = (model_cls, flow.shape, clock, frozenset(zero), waveform)
     if memo_key in _MEMO:
         return _MEMO[memo_key]
-    key = _key(model_cls, flow.shape, clock, frozenset(zero))
+    key = _key(model_cls, (flow.shape, waveform), clock, frozenset(zero))
     path = cache_dir() / f"rf_{model_cls.__name__.lower()}_{key}.py"
     if not path.exists():
         from .derive import derive
 
         source = generate_source(derive(model_cls, flow.shape, clock, frozenset(zero),
-                                        flow_kind=flow.name))
+                                        flow_kind=flow.name, waveform=waveform))
         fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
         with os.fdopen(fd, "w") as fh:
             fh.write(source)
@@ -214,7 +214,9 @@ def generate_source(system) -> str:
     return "\n\n\n".join(parts) + "\n"
 
 
-def parameter_vector(system: CompiledSystem, parameters: dict, rate: float) -> np.ndarray:
-    """The parameter vector ``c`` in the order the generated code expects."""
-    values = [parameters[k] for k in system.parameters[:-1]]
-    return np.array(values + [rate], dtype=float)
+def parameter_vector(system: CompiledSystem, parameters: dict, flow) -> np.ndarray:
+    """The parameter vector ``c`` in the order the generated code expects: the model's
+    parameters, then the flow's (``rate``, or ``rate_amplitude`` and ``frequency``)."""
+    flow_values = {"rate": flow.rate, "rate_amplitude": flow.rate, "frequency": flow.frequency}
+    return np.array([parameters[k] if k in parameters else flow_values[k]
+                     for k in system.parameters], dtype=float)

@@ -26,7 +26,10 @@ from .tensor import convective_terms
 __all__ = ["Variable", "System", "derive", "COMPONENTS"]
 
 COMPONENTS = {"xx": (0, 0), "xy": (0, 1), "yy": (1, 1)}
-RATE = sp.Symbol("rate", positive=True)
+RATE = sp.Symbol("rate", positive=True)          # strain clock: a positive constant rate
+SIGNED_RATE = sp.Symbol("rate", real=True)       # time clock, constant rate of either sign
+TIME = sp.Symbol("time", real=True)              # time clock, harmonic rate: time is a state
+WAVEFORMS = ("constant", "harmonic")
 
 
 @dataclass(frozen=True)
@@ -34,7 +37,8 @@ class Variable:
     """One integrated (or pruned) scalar unknown.
 
     ``field value = reference + rate**rate_power * y`` for scalars; tensor components are
-    integrated as they are.
+    integrated as they are.  ``field == "time"`` is the clock itself, a state of
+    non-autonomous (harmonic) systems.
     """
 
     field: str
@@ -87,26 +91,28 @@ class System:
 
 
 def kinematics(shape, rate: sp.Expr = RATE) -> SimpleNamespace:
-    """Symbolic ``L``, ``D`` and invariant rate of ``L = rate * shape``, ``rate > 0``."""
+    """Symbolic ``L``, ``D`` and invariant rate ``sqrt(2 D:D)`` of ``L = rate * shape``."""
     L = rate * sp.Matrix(shape)
     D = (L + L.T) / 2
     invariant = sp.sqrt(2 * sum(D[i, j] ** 2 for i in range(2) for j in range(2)))
     return SimpleNamespace(L=L, D=D, rate=sp.simplify(invariant))
 
 
-def _variables(model_cls, transform: bool) -> list[Variable]:
+def _variables(model_cls, transform: bool, scale_by_rate: bool) -> list[Variable]:
     out = []
     for name, spec in model_cls._field_specs.items():
         if isinstance(spec, Scalar):
             out.append(Variable(name, None, spec.reference if transform else None,
-                                int(spec.rate_scaled and transform), spec.nonnegative))
+                                int(spec.rate_scaled and transform and scale_by_rate),
+                                spec.nonnegative))
         else:
             out.extend(Variable(name, comp) for comp in COMPONENTS)
     return out
 
 
 def derive(model_cls, shape, clock: str = "strain", zero: frozenset = frozenset(),
-           transform: bool = True, flow_kind: str = "custom") -> System:
+           transform: bool = True, flow_kind: str = "custom",
+           waveform: str = "constant") -> System:
     """Derive the component system of ``model_cls`` under ``flow_kind``.
 
     Parameters
@@ -116,7 +122,7 @@ def derive(model_cls, shape, clock: str = "strain", zero: frozenset = frozenset(
     shape : 2x2 nested tuple
         Velocity-gradient pattern, ``L = rate * shape`` (e.g. ``Flow.simple_shear(1).shape``).
     clock : {"strain", "time"}
-        Independent variable: strain ``s = rate t`` or time.
+        Independent variable: strain ``s = rate t`` (constant ``rate > 0``) or time.
     zero : frozenset of str
         Labels (e.g. ``"orientation_yy"``) of components that are zero initially; those
         that stay identically zero are pruned.
@@ -125,13 +131,26 @@ def derive(model_cls, shape, clock: str = "strain", zero: frozenset = frozenset(
         ``False`` the raw fields are the unknowns (used to compare with the paper).
     flow_kind : str
         Name of the flow, for labels.
+    waveform : {"constant", "harmonic"}
+        Time clock only: a constant rate of either sign (parameter ``rate``), or
+        ``rate(t) = rate_amplitude cos(frequency t)`` with time appended to the unknowns.
     """
     if clock not in ("strain", "time"):
         raise ValueError(f"clock must be 'strain' or 'time', got {clock!r}")
+    if waveform not in WAVEFORMS or (clock == "strain" and waveform != "constant"):
+        raise ValueError(f"waveform must be one of {WAVEFORMS} (constant in strain clock), "
+                         f"got {waveform!r}")
     par_names = tuple(model_cls._parameter_specs)
     par = SimpleNamespace(**{k: sp.Symbol(k, real=True) for k in par_names})
-    kin = kinematics(shape)
-    variables = _variables(model_cls, transform)
+    if clock == "strain":
+        rate, extra = RATE, (RATE,)
+    elif waveform == "constant":
+        rate, extra = SIGNED_RATE, (SIGNED_RATE,)
+    else:
+        amplitude, frequency = sp.symbols("rate_amplitude frequency", real=True)
+        rate, extra = amplitude * sp.cos(frequency * TIME), (amplitude, frequency)
+    kin = kinematics(shape, rate)
+    variables = _variables(model_cls, transform, scale_by_rate=clock == "strain")
     ysym = {v.label: sp.Symbol(v.label, real=True) for v in variables}
 
     # field values in terms of the unknowns
@@ -151,9 +170,13 @@ def derive(model_cls, shape, clock: str = "strain", zero: frozenset = frozenset(
     if missing:
         raise ValueError(f"{model_cls.__name__}.evolution gives no law for {sorted(missing)}")
     clock_factor = 1 / RATE if clock == "strain" else 1
+    if waveform == "harmonic":
+        variables.append(Variable("time"))
+        ysym["time"] = TIME
+        law = {**law, "time": 1}
     rhs = {}
     for v in variables:
-        spec = model_cls._field_specs[v.field]
+        spec = model_cls._field_specs.get(v.field)
         if isinstance(spec, SymmetricTensor):
             rate_of_change = sp.Matrix(law[v.field]) + convective_terms(state[v.field], kin.L)
             i, j = COMPONENTS[v.component]
@@ -186,9 +209,9 @@ def derive(model_cls, shape, clock: str = "strain", zero: frozenset = frozenset(
         clock=clock,
         variables=tuple(kept),
         pruned=pruned,
-        parameters=par_names + ("rate",),
+        parameters=par_names + tuple(str(e) for e in extra),
         y=y,
-        c=tuple(getattr(par, k) for k in par_names) + (RATE,),
+        c=tuple(getattr(par, k) for k in par_names) + extra,
         rhs=f,
         jacobian=sp.Matrix(f).jacobian(y) if y else sp.zeros(0, 0),
         stress=stress,

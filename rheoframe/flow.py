@@ -19,7 +19,10 @@ PLANAR_EXTENSION = ((1, 0), (0, -1))
 
 @dataclass(frozen=True)
 class Flow:
-    """A homogeneous planar flow at constant rate: ``L = rate * shape``.
+    """A homogeneous planar flow ``L(t) = rate(t) * shape``.
+
+    The rate is constant, or harmonic, ``rate(t) = rate * cos(frequency t)`` when
+    ``frequency`` is given (strain ``(rate / frequency) sin(frequency t)``).
 
     Parameters
     ----------
@@ -29,6 +32,8 @@ class Flow:
         The rate ``gd`` (simple shear) or ``e`` (planar extension), in 1/time.
     name : str
         ``"simple_shear"``, ``"planar_extension"`` or a label for a custom pattern.
+    frequency : float, optional
+        Angular frequency (rad/time) of a harmonic rate; ``None`` for a constant rate.
 
     Examples
     --------
@@ -40,6 +45,7 @@ class Flow:
     shape: tuple
     rate: float
     name: str = "custom"
+    frequency: float | None = None
 
     def __post_init__(self) -> None:
         shape = np.asarray(self.shape, dtype=float)
@@ -54,6 +60,11 @@ class Flow:
                       for row in self.shape)
         object.__setattr__(self, "shape", exact)
         object.__setattr__(self, "rate", rate)
+        if self.frequency is not None:
+            w = float(self.frequency)
+            if not (np.isfinite(w) and w > 0):
+                raise ValueError(f"frequency = {self.frequency!r} must be finite and > 0")
+            object.__setattr__(self, "frequency", w)
 
     @classmethod
     def simple_shear(cls, rate: float) -> Flow:
@@ -64,6 +75,11 @@ class Flow:
     def planar_extension(cls, rate: float) -> Flow:
         """Planar extension ``v_x = rate * x``, ``v_y = -rate * y``."""
         return cls(PLANAR_EXTENSION, rate, "planar_extension")
+
+    @classmethod
+    def oscillatory_shear(cls, amplitude: float, frequency: float) -> Flow:
+        """Strain-controlled oscillation ``gamma(t) = amplitude sin(frequency t)``."""
+        return cls(SIMPLE_SHEAR, amplitude * frequency, "oscillatory_shear", frequency)
 
     @classmethod
     def of_kind(cls, kind: str, rate: float) -> Flow:
@@ -78,7 +94,15 @@ class Flow:
         c, s = np.cos(angle), np.sin(angle)
         Q = np.array([[c, -s], [s, c]])
         shape = Q @ np.asarray(self.shape, dtype=float) @ Q.T
-        return Flow(tuple(map(tuple, shape)), self.rate, f"{self.name} rotated {angle:g}")
+        return Flow(tuple(map(tuple, shape)), self.rate, f"{self.name} rotated {angle:g}",
+                    self.frequency)
+
+    def rate_at(self, time: np.ndarray | float) -> np.ndarray:
+        """The rate at ``time``: constant, or ``rate cos(frequency t)``."""
+        t = np.asarray(time, dtype=float)
+        if self.frequency is None:
+            return np.full_like(t, self.rate)
+        return self.rate * np.cos(self.frequency * t)
 
     @property
     def kind(self) -> str:
@@ -94,14 +118,20 @@ class Flow:
         return 0.5 * (L + L.T)
 
     def invariant_rate(self) -> float:
-        """``sqrt(2 D:D)``: ``|gd|`` in simple shear, ``2 |e|`` in planar extension."""
+        """``sqrt(2 D:D)`` at peak rate: ``|gd|`` in simple shear, ``2 |e|`` in planar
+        extension."""
         D = self.rate_of_strain()
         return float(np.sqrt(2.0 * np.sum(D * D)))
 
     def strain(self, time: np.ndarray | float) -> np.ndarray:
-        """Accumulated strain ``rate * t`` (shear strain, or Hencky strain in extension)."""
-        return self.rate * np.asarray(time, dtype=float)
+        """Accumulated strain since ``t = 0``: ``rate t``, or ``(rate/frequency) sin(wt)``
+        (shear strain, or Hencky strain in extension)."""
+        t = np.asarray(time, dtype=float)
+        if self.frequency is None:
+            return self.rate * t
+        return self.rate / self.frequency * np.sin(self.frequency * t)
 
     def to_dict(self) -> dict:
         """Plain-data description (for ``Response`` metadata)."""
-        return {"kind": self.name, "rate": self.rate, "shape": [list(r) for r in self.shape]}
+        return {"kind": self.name, "rate": self.rate, "shape": [list(r) for r in self.shape],
+                "frequency": self.frequency}

@@ -1,8 +1,10 @@
 """From a model, a flow and output times to a :class:`~rheoframe.response.Response`.
 
-The integrated unknowns are those of the derived system (``p - p0``, ``a / rate``, the
-unpruned tensor components) against strain ``s = rate t``; this module maps the physical
-initial state onto them and the solution back onto the named fields.
+The integrated unknowns are those of the derived system: ``p - p0``, the unpruned tensor
+components and, at constant rate ``> 0``, ``a / rate`` against strain ``s = rate t``; at
+zero, negative or harmonic rates the clock is time (and time itself a state for harmonic
+rates).  This module maps the physical initial state onto the unknowns and the solution
+back onto the named fields.
 """
 
 from __future__ import annotations
@@ -52,17 +54,28 @@ def initial_state(model, initial: dict | None) -> dict:
     return state
 
 
-def system_for(model, flow: Flow, state: dict):
+def clock_for(flow: Flow) -> str:
+    """``"strain"`` for a constant rate ``> 0``, else ``"time"``."""
+    return "strain" if flow.frequency is None and flow.rate > 0 else "time"
+
+
+def system_for(model, flow: Flow, state: dict, clock: str | None = None):
     """The compiled system for ``model`` under ``flow`` from ``state`` (prunes zeros)."""
     zero = frozenset(
         f"{name}_{comp}" for name, spec in type(model)._field_specs.items() if spec.rank == 2
         for comp, (i, j) in _COMPONENTS.items() if state[name][i, j] == 0.0)
-    return compiled_system(type(model), flow, "strain", zero)
+    clock = clock or clock_for(flow)
+    waveform = "constant" if flow.frequency is None else "harmonic"
+    return compiled_system(type(model), flow, clock, zero, waveform)
 
 
-def _to_unknowns(system, state: dict, parameters: dict, rate: float) -> np.ndarray:
+def _to_unknowns(system, state: dict, parameters: dict, rate: float,
+                 time: float = 0.0) -> np.ndarray:
     y0 = np.empty(system.size)
     for k, v in enumerate(system.variables):
+        if v["field"] == "time":
+            y0[k] = time
+            continue
         value = state[v["field"]]
         if v["component"] is not None:
             y0[k] = value[_COMPONENTS[v["component"]]]
@@ -78,6 +91,8 @@ def _to_fields(model, system, Y: np.ndarray, parameters: dict, rate: float) -> d
     for name, spec in type(model)._field_specs.items():
         fields[name] = np.zeros((n, 2, 2)) if spec.rank == 2 else np.zeros(n)
     for k, v in enumerate(system.variables):
+        if v["field"] == "time":
+            continue
         if v["component"] is not None:
             i, j = _COMPONENTS[v["component"]]
             fields[v["field"]][:, i, j] = Y[:, k]
@@ -91,9 +106,6 @@ def _to_fields(model, system, Y: np.ndarray, parameters: dict, rate: float) -> d
 def integrate(model, flow: Flow, times, *, solver=None, initial=None, events=None,
               stop_at_event: bool = False) -> Response:
     """Integrate ``model`` under ``flow`` (see :meth:`ConstitutiveModel.respond`)."""
-    if flow.rate <= 0:
-        raise ValueError(f"flow rate must be > 0 for a transient response, got {flow.rate!r} "
-                         f"(reverse the flow by rotating the frame instead)")
     times = _check_times(times)
     solver = DEFAULT if solver is None else solver
     event = None
@@ -105,21 +117,23 @@ def integrate(model, flow: Flow, times, *, solver=None, initial=None, events=Non
     state = initial_state(model, initial)
     system = system_for(model, flow, state)
     params = model.parameters
-    c = parameter_vector(system, params, flow.rate)
-    y0 = _to_unknowns(system, state, params, flow.rate)
-    strain = flow.rate * times
+    c = parameter_vector(system, params, flow)
+    y0 = _to_unknowns(system, state, params, flow.rate, times[0])
+    clock = times * flow.rate if system.clock == "strain" else times
     try:
-        sol = solver.solve(system, y0, c, strain, event)
+        sol = solver.solve(system, y0, c, clock, event)
     except SolverError as exc:
         raise SolverError(f"{model!r} under {flow.kind} at rate {flow.rate:g}: {exc}") from None
     stress = np.empty((times.size, 2, 2))
     bind(system)[1](np.ascontiguousarray(sol.y), c, stress)
-    info = {"solver": solver.describe(), "stats": sol.stats,
+    info = {"solver": solver.describe(), "stats": sol.stats, "clock": system.clock,
             "variables": system.labels(),
             "pruned": [f"{v['field']}_{v['component']}" for v in system.pruned]}
     if event is not None:
-        info["events"] = {"shear_stress": {"level": event.level, "strain": float(sol.event),
+        at = sol.event / flow.rate if system.clock == "strain" else sol.event
+        info["events"] = {"shear_stress": {"level": event.level, "time": float(at),
+                                           "strain": float(flow.strain(at)),
                                            "terminal": event.terminal}}
     return Response(stress=stress, fields=_to_fields(model, system, sol.y, params, flow.rate),
                     parameters=params, model=type(model).__name__, flow=flow.to_dict(),
-                    info=info, time=times, strain=strain)
+                    info=info, time=times, strain=flow.strain(times))

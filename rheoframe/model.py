@@ -51,6 +51,10 @@ class ConstitutiveModel(Material):
         cls._field_specs = {
             k: v for k, v in members.items() if isinstance(v, Scalar | SymmetricTensor)
         }
+        if "time" in cls._field_specs or {"rate", "rate_amplitude", "frequency"} & set(
+                cls._parameter_specs):
+            raise TypeError(f"{cls.__name__}: 'time' (field) and 'rate', 'rate_amplitude', "
+                            f"'frequency' (parameters) are reserved for the flow")
 
     def __init__(self, **parameters: float) -> None:
         unknown = set(parameters) - set(self._parameter_specs)
@@ -222,7 +226,7 @@ class ConstitutiveModel(Material):
 
         st = initial_state(self, state)
         system = system_for(self, flow, st)
-        c = parameter_vector(system, self.parameters, flow.rate)
+        c = parameter_vector(system, self.parameters, flow)
         out = np.empty((2, 2))
         system.stress_rate(_to_unknowns(system, st, self.parameters, flow.rate), c, out)
         return out

@@ -68,7 +68,7 @@ def integrate_steady_state(model, flow: Flow, *, solver=None, window: float = 20
     state = initial_state(model, None)
     system = system_for(model, flow, state)
     params = model.parameters
-    c = parameter_vector(system, params, flow.rate)
+    c = parameter_vector(system, params, flow)
     y = _to_unknowns(system, state, params, flow.rate)
     start, end = 0.0, window
     while start < max_strain:

@@ -9,15 +9,17 @@ import sympy as sp
 
 import rheoframe as rf
 from rheoframe.codegen import compiled_system
-from rheoframe.derive import RATE, derive
+from rheoframe.derive import RATE, SIGNED_RATE, derive
 from rheoframe.models import FluidityMaxwell, Maxwell, TissueModel
 
 SHEAR = rf.Flow.simple_shear(1.0)
 
 
 def _raw(model_cls, shape=SHEAR.shape):
+    """Time-clock equations of the raw fields, at a positive rate (``|gd| = gd``)."""
     system = derive(model_cls, shape, clock="time", transform=False)
-    return {str(y): f for y, f in zip(system.y, system.rhs, strict=True)}, system
+    return {str(y): f.subs(SIGNED_RATE, RATE)
+            for y, f in zip(system.y, system.rhs, strict=True)}, system
 
 
 def test_tissue_simple_shear_equals_paper_supplement():
@@ -25,6 +27,7 @@ def test_tissue_simple_shear_equals_paper_supplement():
     p, sxx, sxy, syy, a = sp.symbols(
         "perimeter orientation_xx orientation_xy orientation_yy fluidity", real=True)
     C, tau0, p0, p0s, alpha, beta, tau_p = system.c[:-1]
+    assert system.c[-1] == SIGNED_RATE
     gd = RATE
     P = p0s + alpha * (sxx**2 + 2 * sxy**2 + syy**2)       # sigma_ij sigma_ij, trace included
     f = beta * gd / (1 + tau0 * gd / 2)
@@ -40,6 +43,17 @@ def test_tissue_simple_shear_equals_paper_supplement():
         assert sp.simplify(rhs[name] - expr) == 0, name
     # the stress: C (p - p0) times the deviator; its xy component is the supplement's
     assert sp.simplify(system.stress[0, 1] - C * (p - p0) * sxy) == 0
+
+
+def test_negative_rate_drives_perimeter_and_fluidity_by_its_magnitude():
+    system = derive(TissueModel, SHEAR.shape, clock="time", transform=False)
+    rhs = dict(zip(map(str, system.y), system.rhs, strict=True))
+    neg = sp.Symbol("r", positive=True)
+    flipped = {k: v.subs(SIGNED_RATE, -neg) for k, v in rhs.items()}
+    same = {k: v.subs(SIGNED_RATE, neg) for k, v in rhs.items()}
+    assert sp.simplify(flipped["perimeter"] - same["perimeter"]) == 0
+    assert sp.simplify(flipped["fluidity"] - same["fluidity"]) == 0
+    assert sp.simplify(flipped["orientation_xy"] - same["orientation_xy"]) != 0
 
 
 def test_literal_main_text_convention_swaps_x_and_y():

@@ -65,8 +65,6 @@ def test_bad_times_and_rates():
     with pytest.raises(ValueError, match="times"):
         m.respond(rf.Flow.simple_shear(1.0), [0.0, 2.0, 1.0])
     with pytest.raises(ValueError, match="rate"):
-        m.respond(rf.Flow.simple_shear(0.0), [0.0, 1.0])
-    with pytest.raises(ValueError, match="rate"):
         rf.protocols.Startup(rate=-1.0, strain=1.0)
     with pytest.raises(ValueError, match="strain"):
         rf.protocols.Startup(rate=1.0, strain=0.0)

@@ -135,3 +135,38 @@ def test_loose_tolerances_do_not_miss_the_stiffening(solver):
     assert r.shear_stress.max() > 0.1
     gc, gc_ref = (x.info["events"]["shear_stress"]["strain"] for x in (r, ref))
     assert gc == pytest.approx(gc_ref, rel=1e-3)
+
+
+@pytest.mark.parametrize("p0", [3.7, 4.0])
+def test_reversed_shear_mirrors_the_stress(p0):
+    """Shear at -gd (time clock, |gd| drives p and a) is the mirror image of shear at +gd:
+    Sxy flips sign, normal stresses and p do not."""
+    m = TissueModel(p0=p0)
+    times = np.linspace(0, 5e3, 101)
+    fwd = m.respond(rf.Flow.simple_shear(1e-3), times)
+    back = m.respond(rf.Flow.simple_shear(-1e-3), times)
+    assert back.info["clock"] == "time" and fwd.info["clock"] == "strain"
+    np.testing.assert_allclose(back.shear_stress, -fwd.shear_stress, rtol=1e-5, atol=1e-9)
+    np.testing.assert_allclose(back.normal_stress_difference, fwd.normal_stress_difference,
+                               rtol=1e-5, atol=1e-9)
+    np.testing.assert_allclose(back["perimeter"], fwd["perimeter"], rtol=1e-7)
+
+
+def test_no_flow_relaxes_the_perimeter_and_freezes_orientation():
+    m = TissueModel(p0=3.7)
+    sigma = np.array([[0.2, 0.3], [0.3, 0.0]])
+    r = m.respond(rf.Flow.simple_shear(0.0), np.linspace(0, 5.0, 11),
+                  initial={"perimeter": 3.9, "orientation": sigma, "fluidity": 0.5})
+
+    sig_t = sigma[None] * np.exp(-0.5 * r.time)[:, None, None]
+    np.testing.assert_allclose(r["orientation"], sig_t, rtol=1e-6, atol=1e-12)
+    np.testing.assert_allclose(r["fluidity"], 0.5)               # strain-driven: frozen
+    # p solves dp/dt = -(p - p0)(p - P(t))/tau_p with the known P(t): a scalar ODE
+    from scipy.integrate import solve_ivp
+
+    def dp(t, p):
+        P_t = m.p0_star + m.alpha * np.sum(sigma**2) * np.exp(-t)
+        return -(p - m.p0) * (p - P_t) / m.tau_p
+
+    ref = solve_ivp(dp, (0, 5.0), [3.9], t_eval=r.time, rtol=1e-11, atol=1e-13).y[0]
+    np.testing.assert_allclose(r["perimeter"], ref, rtol=1e-6)
