@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -54,13 +55,20 @@ class Startup:
         if self.stop_at_threshold and self.threshold is None:
             raise ValueError("stop_at_threshold needs a threshold")
 
-    @property
+    @cached_property
     def flow(self) -> Flow:
+        """The imposed flow, simple shear at ``rate``."""
         return Flow.simple_shear(self.rate)
 
+    @cached_property
+    def _times(self) -> np.ndarray:
+        times = np.linspace(0.0, self.strain, int(self.n)) / self.rate
+        times.setflags(write=False)
+        return times
+
     def times(self) -> np.ndarray:
-        """Output times ``linspace(0, strain, n) / rate``."""
-        return np.linspace(0.0, self.strain, int(self.n)) / self.rate
+        """Output times ``linspace(0, strain, n) / rate`` (read-only)."""
+        return self._times
 
     def run(self, material, **options) -> Response:
         """Run on any material (``respond(flow, times, **options)``)."""

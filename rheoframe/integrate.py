@@ -15,7 +15,6 @@ from .codegen import compiled_system, parameter_vector
 from .flow import Flow
 from .response import Response
 from .solvers import DEFAULT, Event, SolverError
-from .solvers.rosenbrock import bind
 
 __all__ = ["integrate", "initial_state", "system_for"]
 
@@ -26,20 +25,29 @@ def _check_times(times) -> np.ndarray:
     t = np.ascontiguousarray(times, dtype=float)
     if t.ndim != 1 or t.size < 1:
         raise ValueError(f"times must be a non-empty 1-D array, got shape {t.shape}")
-    if not np.all(np.isfinite(t)) or t[0] < 0 or np.any(np.diff(t) <= 0):
+    if not (np.isfinite(t).all() and t[0] >= 0 and (t[1:] > t[:-1]).all()):
         raise ValueError("times must be finite, start at >= 0 and increase strictly")
     return t
 
 
 def initial_state(model, initial: dict | None) -> dict:
-    """The model's rest state updated with ``initial``, validated."""
-    state = dict(model.rest_state())
-    if initial:
-        unknown = set(initial) - set(state)
-        if unknown:
-            raise ValueError(f"initial names unknown fields {sorted(unknown)}; "
-                             f"fields are {sorted(state)}")
-        state.update(initial)
+    """The model's rest state updated with ``initial``, validated (the validated rest state
+    of an immutable model is computed once)."""
+    if not initial:
+        cached = model.__dict__.get("_rest_state")
+        if cached is None:
+            cached = _validated(model, dict(model.rest_state()))
+            model.__dict__["_rest_state"] = cached
+        return cached
+    return _validated(model, {**model.rest_state(), **initial})
+
+
+def _validated(model, state: dict) -> dict:
+    rest = model.rest_state()
+    unknown = set(state) - set(rest)
+    if unknown:
+        raise ValueError(f"initial names unknown fields {sorted(unknown)}; "
+                         f"fields are {sorted(rest)}")
     state = {k: np.asarray(v, dtype=float) for k, v in state.items()}
     for name, spec in type(model)._field_specs.items():
         if spec.rank == 2:
@@ -125,7 +133,7 @@ def integrate(model, flow: Flow, times, *, solver=None, initial=None, events=Non
     except SolverError as exc:
         raise SolverError(f"{model!r} under {flow.kind} at rate {flow.rate:g}: {exc}") from None
     stress = np.empty((times.size, 2, 2))
-    bind(system)[1](np.ascontiguousarray(sol.y), c, stress)
+    system.stress_history(np.ascontiguousarray(sol.y), c, stress)
     info = {"solver": solver.describe(), "stats": sol.stats, "clock": system.clock,
             "variables": system.labels(),
             "pruned": [f"{v['field']}_{v['component']}" for v in system.pruned]}

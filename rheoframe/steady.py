@@ -85,9 +85,7 @@ def integrate_steady_state(model, flow: Flow, *, solver=None, window: float = 20
 
 def steady_fields(model, system, Y: np.ndarray, c: np.ndarray, rate: float):
     """Stress ``(n, 2, 2)`` and fields of steady unknowns ``Y`` (n, m)."""
-    from .solvers.rosenbrock import bind
-
     Y = np.ascontiguousarray(Y)
     stress = np.empty((Y.shape[0], 2, 2))
-    bind(system)[1](Y, c, stress)
+    system.stress_history(Y, c, stress)
     return stress, _to_fields(model, system, Y, model.parameters, rate)

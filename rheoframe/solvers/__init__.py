@@ -107,13 +107,12 @@ class Rosenbrock:
         from . import rosenbrock as rb
 
         tab = rb.RODAS5 if self.method == "RODAS5" else rb.RODAS4
-        labels = system.labels()
-        lower = np.array([0.0 if v["nonnegative"] else -np.inf for v in system.variables])
         Y = np.empty((s_out.size, y0.size))
         stats = np.zeros(4, dtype=np.int64)
         result = np.zeros(2)
-        status = rb.bind(system)[0](tab.gamma, float(tab.order), tab.A, tab.C, tab.H, y0, c, s_out,
-                                 self.rtol, _atol_vector(self.atol, labels), lower,
+        status = system.rosenbrock(tab.gamma, float(tab.order), tab.A, tab.C, tab.H, y0, c, s_out,
+                                 self.rtol, _atol_vector(self.atol, system.labels()),
+                                 system.lower_bounds,
                                  self.first_step or 0.0, float(self.max_step), self.max_steps,
                                  0 if event is None else 1 + event.terminal,
                                  0.0 if event is None else float(event.level), Y, stats, result)

@@ -13,22 +13,23 @@ RODAS5            8       5(4)   order 4        Di Marzo (1993)
 ================  ======  =====  =============  =====================================
 
 The whole loop (steps, step-size control, dense output, event location) runs in numba.
-The model enters as first-class functions of the fixed signatures in
-:mod:`rheoframe.solvers.signatures`, so one compiled kernel (cached on disk) serves every
-model; :func:`bind` makes small per-system entry points that avoid re-resolving those
-function arguments on every call.
+:func:`rosenbrock_kernel` is written once, here, with the model's functions as arguments;
+:func:`kernel_source` turns it into a function that calls the generated ``rhs``,
+``jacobian`` and ``shear_stress`` directly, which :mod:`rheoframe.codegen` compiles into
+each generated module.  Calls are then direct (inlinable) and the compiled kernel is cached
+on disk with the model's equations, so a warm process compiles nothing.
 """
 
 from __future__ import annotations
 
+import ast
+import inspect
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, types
+from numba import njit
 
-from .signatures import MATRIX_FUNCTION, SCALAR_FUNCTION, VECTOR_FUNCTION
-
-__all__ = ["Tableau", "RODAS4", "RODAS5", "rosenbrock_kernel", "bind", "STATUS"]
+__all__ = ["Tableau", "RODAS4", "RODAS5", "rosenbrock_kernel", "kernel_source", "STATUS"]
 
 #: Kernel return codes.
 STATUS = {0: "success", 1: "maximum number of steps reached", 2: "step size underflow",
@@ -109,23 +110,6 @@ RODAS5 = Tableau(
     5,
 )
 
-_V = types.float64[::1]
-_M = types.float64[:, ::1]
-_SIG = types.int64(
-    types.FunctionType(VECTOR_FUNCTION),  # rhs
-    types.FunctionType(MATRIX_FUNCTION),  # jacobian
-    types.FunctionType(SCALAR_FUNCTION),  # event function
-    types.float64, types.float64, _M, _M, _M,  # gamma, order, A, C, H
-    _V, _V, _V,                           # y0, c, s_out
-    types.float64, _V, _V,                # rtol, atol, lower bounds
-    types.float64, types.float64, types.int64,  # first step (<= 0: automatic), max step, steps
-    types.int64, types.float64,           # event: 0 none, 1 locate, 2 locate and stop; level
-    _M,                                   # Y (n, m) output
-    types.int64[::1],                     # stats: accepted, rejected, rhs, jacobian evaluations
-    _V,                                   # result: [clock reached, event location (nan)]
-)
-
-
 @njit(cache=True)
 def _lu(a, piv):
     """In-place LU with partial pivoting of a small dense matrix."""
@@ -179,11 +163,29 @@ def _dense(y, ynew, d, theta, out):
                                                                          + theta * d[2, i])))
 
 
-@njit(_SIG, cache=True)
 def rosenbrock_kernel(rhs, jacobian, event, gamma, order, A, C, H, y0, c, s_out, rtol, atol, lower,
                       h_init, h_max, max_steps, use_event, event_level, Y, stats, result):
     """Integrate ``y' = rhs(y)`` from ``s_out[0]`` to ``s_out[-1]``, writing ``Y[i]`` at
-    ``s_out[i]``; returns a :data:`STATUS` code."""
+    ``s_out[i]``; returns a :data:`STATUS` code.
+
+    Parameters
+    ----------
+    rhs, jacobian, event
+        ``rhs(y, c, out)``, ``jacobian(y, c, out)`` and the event function ``event(y, c)``.
+    gamma, order, A, C, H
+        The method (:class:`Tableau`).
+    y0, c, s_out
+        Initial unknowns ``(m,)``, parameter vector, output clock values ``(n,)``.
+    rtol, atol, lower
+        Relative tolerance, absolute tolerances ``(m,)``, lower bounds ``(m,)`` (invariants).
+    h_init, h_max, max_steps
+        First step (``<= 0``: automatic), largest step, step limit.
+    use_event, event_level
+        0: no event; 1: locate the first upward crossing of ``event - level``; 2: also stop.
+    Y, stats, result
+        Outputs ``(n, m)``; counters (accepted, rejected, rhs and Jacobian evaluations);
+        ``[clock reached, event location or nan]``.
+    """
     m = y0.size
     n = s_out.size
     ns = A.shape[0]
@@ -324,31 +326,15 @@ def rosenbrock_kernel(rhs, jacobian, event, gamma, order, A, C, H, y0, c, s_out,
     return 0
 
 
-_BOUND: dict = {}
-
-
-def bind(system):
-    """Jitted entry points with ``system``'s functions bound (compiled once per process).
-
-    Passing numba functions from Python costs ~30 µs a call in argument resolution;
-    closures over them resolve that once.  Returns ``(solve, stress_history)``.
-    """
-    key = system.key
-    if key not in _BOUND:
-        rhs, jac, event, stress = (system.rhs, system.jacobian, system.shear_stress,
-                                   system.stress)
-
-        @njit
-        def solve(gamma, order, A, C, H, y0, c, s_out, rtol, atol, lower, h_init, h_max,
-                  max_steps, use_event, event_level, Y, stats, result):
-            return rosenbrock_kernel(rhs, jac, event, gamma, order, A, C, H, y0, c, s_out, rtol,
-                                     atol, lower, h_init, h_max, max_steps, use_event,
-                                     event_level, Y, stats, result)
-
-        @njit
-        def stress_history(Y, c, out):
-            for i in range(Y.shape[0]):
-                stress(Y[i], c, out[i])
-
-        _BOUND[key] = (solve, stress_history)
-    return _BOUND[key]
+def kernel_source() -> str:
+    """Source of :func:`rosenbrock_kernel` as ``rosenbrock(...)`` calling the generated
+    module's ``rhs``, ``jacobian`` and ``shear_stress`` as globals (AST rewrite)."""
+    tree = ast.parse(inspect.getsource(rosenbrock_kernel))
+    fn = tree.body[0]
+    fn.name = "rosenbrock"
+    fn.args.args = fn.args.args[3:]
+    fn.body = fn.body[1:]                       # drop the docstring
+    for node in ast.walk(fn):
+        if isinstance(node, ast.Name) and node.id == "event":
+            node.id = "shear_stress"
+    return ast.unparse(fn)

@@ -1,8 +1,7 @@
-"""Numba signatures shared by generated model code and the compiled integrators.
+"""Numba signatures of the generated model functions.
 
-Generated functions are compiled eagerly with these signatures, so the integrators take
-them as first-class function arguments of a fixed type: one compiled (and disk-cached)
-integrator serves every model.
+Generated functions are compiled eagerly (and cached on disk) with these signatures, so a
+warm start loads them without type inference.
 """
 
 from numba import types
