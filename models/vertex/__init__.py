@@ -1,0 +1,22 @@
+"""Vertex-model backend: 2D confluent-tissue simulations behind the material interface.
+
+``VertexModel(p0, n_cells, seed)`` answers ``respond(flow, times)`` by overdamped
+simulation under Lees-Edwards simple shear, with T1 transitions; ``QuasistaticShear`` gives
+the athermal quasistatic (``gd -> 0``) limit by FIRE minimisation.  See ``docs/vertex.md``.
+"""
+
+from .dynamics import CellInversionError
+from .model import VertexModel
+from .parameters import VertexParameters
+from .quasistatic import QuasistaticShear
+from .tiling import Tissue, hexagonal_tiling, random_tiling
+
+__all__ = [
+    "VertexModel",
+    "VertexParameters",
+    "QuasistaticShear",
+    "CellInversionError",
+    "Tissue",
+    "random_tiling",
+    "hexagonal_tiling",
+]

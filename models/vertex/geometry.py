@@ -1,0 +1,113 @@
+"""Geometry under Lees-Edwards boundaries: sheared minimum images, areas, perimeters, shapes.
+
+Every quantity is built from edge vectors only.  The edge vector from vertex ``i`` to
+vertex ``j`` is the sheared minimum image of ``x_j - x_i``: an image one box up
+(``y + L_y``) sits at ``x + offset``, with ``offset = gamma L_y mod L_x``.  Edges must be
+shorter than half the box, which any physical tiling satisfies.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from ._jit import kernel
+
+__all__ = [
+    "min_image",
+    "wrap_positions",
+    "cell_areas_perimeters",
+    "cell_shape_sums",
+]
+
+
+@njit(cache=True, inline="always")
+def min_image(dx: float, dy: float, lx: float, ly: float, offset: float):
+    """Sheared minimum image of a separation ``(dx, dy)``; returns ``(dx, dy)``."""
+    n = np.floor(dy * (1.0 / ly) + 0.5)  # the reciprocal is hoisted out of the callers' loops
+    dy -= n * ly
+    dx -= n * offset
+    dx -= np.floor(dx * (1.0 / lx) + 0.5) * lx
+    return dx, dy
+
+
+@kernel
+def wrap_positions(pos: np.ndarray, lx: float, ly: float, offset: float) -> None:
+    """Wrap ``pos`` (N_v, 2) into the primary box in place, shifting x by the offset per y image."""
+    for v in prange(pos.shape[0]):
+        n = np.floor(pos[v, 1] / ly)
+        y = pos[v, 1] - n * ly
+        x = pos[v, 0] - n * offset
+        x -= np.floor(x / lx) * lx
+        if x >= lx:
+            x -= lx
+        if y >= ly:
+            y -= ly
+        pos[v, 0] = x
+        pos[v, 1] = y
+
+
+@kernel
+def cell_areas_perimeters(
+    pos: np.ndarray,
+    cell_vertices: np.ndarray,
+    cell_sides: np.ndarray,
+    lx: float,
+    ly: float,
+    offset: float,
+    area: np.ndarray,
+    perimeter: np.ndarray,
+) -> None:
+    """Fill ``area`` and ``perimeter`` (both (N_c,)) from the edge vectors of each cell.
+
+    The cell is unwrapped by chaining its edge vectors from its first vertex; the area is
+    the shoelace sum (positive for counter-clockwise cells).
+    """
+    for c in prange(cell_sides.shape[0]):
+        n = cell_sides[c]
+        first = cell_vertices[c, 0]
+        prev = first
+        rx = 0.0
+        ry = 0.0
+        a = 0.0
+        p = 0.0
+        for k in range(n):
+            nxt = cell_vertices[c, k + 1] if k + 1 < n else first
+            dx, dy = min_image(
+                pos[nxt, 0] - pos[prev, 0], pos[nxt, 1] - pos[prev, 1], lx, ly, offset
+            )
+            a += rx * dy - dx * ry
+            p += np.sqrt(dx * dx + dy * dy)
+            rx += dx
+            ry += dy
+            prev = nxt
+        area[c] = 0.5 * a
+        perimeter[c] = p
+
+
+@kernel
+def cell_shape_sums(
+    pos: np.ndarray,
+    cell_vertices: np.ndarray,
+    cell_sides: np.ndarray,
+    lx: float,
+    ly: float,
+    offset: float,
+) -> np.ndarray:
+    """Per-cell edge sums ``M^c_ij = sum_{e in c} l_i l_j / |l|``, shape (N_c, 2, 2).
+
+    The paper's shape tensor is ``sigma^c = M^c / nu_c``; ``trace M^c = P_c``.
+    """
+    out = np.zeros((cell_sides.shape[0], 2, 2))
+    for c in prange(cell_sides.shape[0]):
+        n = cell_sides[c]
+        for k in range(n):
+            i = cell_vertices[c, k]
+            j = cell_vertices[c, k + 1] if k + 1 < n else cell_vertices[c, 0]
+            dx, dy = min_image(pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], lx, ly, offset)
+            inv = 1.0 / np.sqrt(dx * dx + dy * dy)
+            out[c, 0, 0] += dx * dx * inv
+            out[c, 0, 1] += dx * dy * inv
+            out[c, 1, 1] += dy * dy * inv
+        out[c, 1, 0] = out[c, 0, 1]
+    return out

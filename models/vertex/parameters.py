@@ -1,0 +1,93 @@
+"""Validated, immutable vertex-model parameters."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+__all__ = ["VertexParameters"]
+
+
+def _positive(name: str, value: float) -> None:
+    if not (np.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+
+
+@dataclass(frozen=True)
+class VertexParameters:
+    """Physical and numerical parameters (units: ``kA = 1``, ``zeta = 1``, length ``sqrt(A0)``).
+
+    Parameters
+    ----------
+    p0 : float
+        Target shape index ``P0_c / sqrt(A0_c)``, > 0.
+    k_area, k_perimeter : float
+        Area and perimeter stiffnesses ``kA``, ``kP`` (> 0; the paper: 1, 1).
+    small_area, large_area : float
+        Target areas ``A0`` of the two cell types (> 0; the paper: 1, 1.4).
+    area_per_cell : float
+        Box area per cell (> 0; the paper: 1.2, the mean target area).
+    zeta : float
+        Vertex drag coefficient (> 0).
+    l_c : float
+        T1 threshold edge length (> 0; the paper: 0.01).
+    l_new : float
+        Edge length after a T1 (> ``l_c``; default ``1.5 l_c``).
+    dt_tilde : float
+        Adaptive step factor in ``dt = dt_tilde l_min / F_max`` (> 0; the paper: 0.01).
+    dt_max : float
+        Upper bound on any step (> 0), in time units.
+    dt : float or None
+        Fixed step (> 0) replacing the adaptive rule, or ``None``.
+    """
+
+    p0: float
+    k_area: float = 1.0
+    k_perimeter: float = 1.0
+    small_area: float = 1.0
+    large_area: float = 1.4
+    area_per_cell: float = 1.2
+    zeta: float = 1.0
+    l_c: float = 0.01
+    l_new: float = 0.015
+    dt_tilde: float = 0.01
+    dt_max: float = 0.05
+    dt: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in (
+            "p0",
+            "k_area",
+            "k_perimeter",
+            "small_area",
+            "large_area",
+            "area_per_cell",
+            "zeta",
+            "l_c",
+            "l_new",
+            "dt_tilde",
+            "dt_max",
+        ):
+            value = getattr(self, name)
+            _positive(name, value)
+            object.__setattr__(self, name, float(value))
+        if self.l_new <= self.l_c:
+            raise ValueError(f"l_new must be > l_c = {self.l_c}, got {self.l_new}")
+        if self.dt is not None:
+            _positive("dt", self.dt)
+            object.__setattr__(self, "dt", float(self.dt))
+
+    def target_areas(self, cell_types: np.ndarray) -> np.ndarray:
+        """``A0_c`` per cell, shape (N_c,): type 0 small, type 1 large."""
+        return np.where(np.asarray(cell_types) == 1, self.large_area, self.small_area)
+
+    def target_perimeters(self, cell_types: np.ndarray) -> np.ndarray:
+        """``P0_c = p0 sqrt(A0_c)`` per cell, shape (N_c,)."""
+        return self.p0 * np.sqrt(self.target_areas(cell_types))
+
+    def to_dict(self) -> dict[str, float]:
+        """Plain-data form (``dt`` as ``0.0`` when adaptive)."""
+        out = asdict(self)
+        out["dt"] = 0.0 if self.dt is None else self.dt
+        return out

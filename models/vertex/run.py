@@ -1,0 +1,179 @@
+"""Drive a shear run through its output times: observables, progress bar, checkpoints.
+
+Observables are computed only at the output times.  The compiled integrator runs in chunks of
+``chunk_steps`` steps (chunking never changes the trajectory), between which the progress bar
+is updated, periodic checkpoints are written and Ctrl-C is honoured: SIGINT is deferred to the
+next chunk boundary, where a consistent checkpoint is written before ``KeyboardInterrupt`` is
+re-raised.  Resuming from a checkpoint reproduces the uninterrupted run bit for bit.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import threading
+import time as _clock
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from .checkpoint import load_checkpoint, save_checkpoint
+from .dynamics import advance
+from .observables import measure, virial_stress
+from .system import System
+
+__all__ = ["run_shear"]
+
+
+@contextlib.contextmanager
+def _deferred_sigint():
+    """Turn SIGINT into a flag while the block runs (main thread only)."""
+    flag = {"hit": False}
+    if threading.current_thread() is not threading.main_thread():
+        yield flag
+        return
+
+    def handler(signum, frame):
+        flag["hit"] = True
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield flag
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _record(system: System, time: float, t1_count: int, steps: int) -> dict:
+    obs = measure(system)
+    return {
+        "time": time,
+        "strain": system.tissue.strain,
+        "stress": obs["stress"],
+        "orientation": obs["orientation"],
+        "perimeter": obs["perimeter"],
+        "energy": obs["energy"],
+        "t1_count": t1_count,
+        "steps": steps,
+        "paper_stress": virial_stress(system),
+    }
+
+
+def run_shear(
+    system: System,
+    rate: float,
+    times: np.ndarray,
+    header: dict,
+    *,
+    frequency: float = 0.0,
+    progress: bool = False,
+    checkpoint: str | Path | None = None,
+    checkpoint_interval: float = 60.0,
+    resume: bool = False,
+    callback: Callable[[int, dict], None] | None = None,
+    chunk_steps: int = 2000,
+) -> tuple[dict[str, np.ndarray], dict]:
+    """Shear ``system`` at ``rate`` from ``t = 0`` and record observables at ``times``.
+
+    Parameters
+    ----------
+    system : System
+        Starting configuration at ``t = 0`` (updated in place).
+    rate : float
+        Shear rate ``gd`` (1/time), or its amplitude when ``frequency > 0``.
+    times : ndarray, shape (n,)
+        Increasing output times ``>= 0``.
+    header : dict
+        JSON-serialisable run description stored in checkpoints; a resumed checkpoint must
+        carry the same header (apart from output times, of which it may hold a prefix).
+    frequency : float
+        Angular frequency of a harmonic rate ``rate cos(frequency t)``; 0 for constant.
+    progress : bool
+        Show a ``tqdm`` bar (time reached, strain, steps/s).
+    checkpoint : path, optional
+        Checkpoint file, written every ``checkpoint_interval`` wall seconds, at the end and on
+        Ctrl-C.
+    resume : bool
+        Continue from ``checkpoint`` if it exists.
+    callback : callable, optional
+        Called as ``callback(index, record)`` after each output.
+    chunk_steps : int
+        Integrator steps between returns to Python.
+
+    Returns
+    -------
+    records : dict of str to ndarray
+        One entry per output time: ``time``, ``strain``, ``stress``, ``orientation``,
+        ``perimeter``, ``energy``, ``t1_count``, ``steps`` and ``paper_stress``.
+    info : dict
+        ``steps``, ``t1_count``, ``wall_time`` (s) and ``resumed_from`` (output index or None).
+    """
+    times = np.asarray(times, dtype=float)
+    header = dict(header, times=times.tolist())
+    rows: list[dict] = []
+    time, t1_count, steps, resumed = 0.0, 0, 0, None
+    if resume and checkpoint is not None and Path(checkpoint).exists():
+        tissue, time, saved, old = load_checkpoint(checkpoint)
+        n_old = len(old["times"])
+        if {k: v for k, v in old.items() if k not in ("times", "format", "counters")} != {
+            k: v for k, v in header.items() if k != "times"
+        } or old["times"] != header["times"][:n_old]:
+            raise ValueError(f"{checkpoint} belongs to a different run")
+        system.tissue = tissue
+        t1_count, steps, n_rows = old["counters"]
+        rows = [{k: saved[k][i] for k in saved} for i in range(n_rows)]
+        resumed = n_rows
+    start = _clock.perf_counter()
+    last_save = start
+
+    def save() -> None:
+        records = {k: np.array([r[k] for r in rows]) for k in rows[0]} if rows else {}
+        meta = dict(header, counters=[t1_count, steps, len(rows)])
+        save_checkpoint(checkpoint, system.tissue, time, records, meta)
+
+    def stop_if(hit: bool) -> None:
+        if hit:
+            if checkpoint is not None:
+                save()
+            raise KeyboardInterrupt(f"interrupted at t = {time:.6g}; checkpoint: {checkpoint}")
+
+    bar = tqdm(
+        total=float(times[-1]),
+        disable=not progress,
+        desc="vertex shear",
+        bar_format="{l_bar}{bar}| t = {n:.4g}/{total:.4g} [{elapsed}<{remaining}{postfix}]",
+    )
+    bar.update(time)
+    with _deferred_sigint() as interrupt, bar:
+        for index in range(len(rows), len(times)):
+            while time < times[index]:
+                t0, s0 = time, steps
+                wall0 = _clock.perf_counter()
+                time, done, n_t1 = advance(
+                    system, time, times[index], rate, chunk_steps, frequency
+                )
+                steps += done
+                t1_count += n_t1
+                rate_steps = (steps - s0) / max(_clock.perf_counter() - wall0, 1e-9)
+                bar.update(time - t0)
+                bar.set_postfix(strain=f"{system.tissue.strain:.4g}", steps_s=f"{rate_steps:.0f}")
+                now = _clock.perf_counter()
+                if checkpoint is not None and now - last_save > checkpoint_interval:
+                    save()
+                    last_save = now
+                stop_if(interrupt["hit"])
+            rows.append(_record(system, time, t1_count, steps))
+            if callback is not None:
+                callback(index, rows[-1])
+            stop_if(interrupt["hit"])
+        if checkpoint is not None:
+            save()
+    records = {k: np.array([r[k] for r in rows]) for k in rows[0]}
+    info = {
+        "steps": int(steps),
+        "t1_count": int(t1_count),
+        "wall_time": _clock.perf_counter() - start,
+        "resumed_from": resumed,
+    }
+    return records, info

@@ -1,0 +1,204 @@
+"""T1 neighbour exchanges on the trivalent tables.
+
+An edge ``a -> b`` shorter than ``l_c`` is rotated by 90 degrees about its midpoint and given
+the length ``l_new > l_c``.  Around ``a`` (counter-clockwise from ``b``) the neighbours are
+``b, a1, a2`` and the cells ``T`` (between ``b`` and ``a1``), ``L`` and ``B``; around ``b``
+(from ``a``) they are ``a, b1, b2`` with cells ``B, R, T``.  Cells ``T`` and ``B`` share the
+edge and lose a side; ``L`` and ``R`` become neighbours and gain one.  Afterwards ``a`` joins
+``b, b2, a1`` (cells ``R, T, L``) and ``b`` joins ``a, a2, b1`` (cells ``L, B, R``).
+
+A T1 is refused when ``T`` or ``B`` would drop below 3 sides, ``L`` or ``R`` would exceed
+``MAX_SIDES``, the four cells are not distinct, a cell already changed in this pass
+(at most one T1 per cell per pass), or the new configuration would leave one of the four
+cells with a non-positive area (it is then undone).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .geometry import min_image
+from .tiling import MAX_SIDES
+
+__all__ = ["t1_pass"]
+
+
+@njit(cache=True)
+def _slot(row: np.ndarray, value: int) -> int:
+    for k in range(row.shape[0]):
+        if row[k] == value:
+            return k
+    return -1
+
+
+@njit(cache=True)
+def _remove(cell_vertices: np.ndarray, cell_sides: np.ndarray, c: int, v: int) -> None:
+    n = cell_sides[c]
+    k = _slot(cell_vertices[c, :n], v)
+    for i in range(k, n - 1):
+        cell_vertices[c, i] = cell_vertices[c, i + 1]
+    cell_vertices[c, n - 1] = -1
+    cell_sides[c] = n - 1
+
+
+@njit(cache=True)
+def _insert_before(
+    cell_vertices: np.ndarray, cell_sides: np.ndarray, c: int, new: int, before: int
+) -> None:
+    n = cell_sides[c]
+    k = _slot(cell_vertices[c, :n], before)
+    for i in range(n, k, -1):
+        cell_vertices[c, i] = cell_vertices[c, i - 1]
+    cell_vertices[c, k] = new
+    cell_sides[c] = n + 1
+
+
+@njit(cache=True)
+def _cell_area(pos, cell_vertices, cell_sides, c, lx, ly, offset) -> float:
+    n = cell_sides[c]
+    prev = cell_vertices[c, 0]
+    rx = 0.0
+    ry = 0.0
+    a = 0.0
+    for k in range(n):
+        nxt = cell_vertices[c, (k + 1) % n]
+        dx, dy = min_image(pos[nxt, 0] - pos[prev, 0], pos[nxt, 1] - pos[prev, 1], lx, ly, offset)
+        a += rx * dy - dx * ry
+        rx += dx
+        ry += dy
+        prev = nxt
+    return 0.5 * a
+
+
+@njit(cache=True)
+def _place(pos, v, x, y, lx, ly, offset) -> None:
+    n = np.floor(y / ly)
+    y -= n * ly
+    x -= n * offset
+    x -= np.floor(x / lx) * lx
+    pos[v, 0] = x if x < lx else x - lx
+    pos[v, 1] = y if y < ly else y - ly
+
+
+@njit(cache=True)
+def t1_pass(
+    pos: np.ndarray,
+    cell_vertices: np.ndarray,
+    cell_sides: np.ndarray,
+    vertex_neighbors: np.ndarray,
+    vertex_cells: np.ndarray,
+    lx: float,
+    ly: float,
+    offset: float,
+    l_c: float,
+    l_new: float,
+    stamp: np.ndarray,
+    pass_id: int,
+) -> int:
+    """One T1 pass over all edges, in place; returns the number of T1s performed.
+
+    ``stamp`` (N_c,) int64 records the last pass in which each cell took part in a T1;
+    ``pass_id`` must increase from pass to pass.
+    """
+    count = 0
+    for a in range(pos.shape[0]):
+        for j in range(3):
+            b = vertex_neighbors[a, j]
+            if b < a:
+                continue
+            dx, dy = min_image(pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1], lx, ly, offset)
+            length = np.sqrt(dx * dx + dy * dy)
+            if length >= l_c:
+                continue
+            i = _slot(vertex_neighbors[b], a)
+            a1 = vertex_neighbors[a, (j + 1) % 3]
+            a2 = vertex_neighbors[a, (j + 2) % 3]
+            b1 = vertex_neighbors[b, (i + 1) % 3]
+            b2 = vertex_neighbors[b, (i + 2) % 3]
+            top = vertex_cells[a, j]
+            left = vertex_cells[a, (j + 1) % 3]
+            bottom = vertex_cells[a, (j + 2) % 3]
+            right = vertex_cells[b, (i + 1) % 3]
+            if vertex_cells[b, i] != bottom or vertex_cells[b, (i + 2) % 3] != top:
+                continue
+            if top == bottom or top == left or top == right:
+                continue
+            if bottom == left or bottom == right or left == right:
+                continue
+            if cell_sides[top] <= 3 or cell_sides[bottom] <= 3:
+                continue
+            if cell_sides[left] >= MAX_SIDES or cell_sides[right] >= MAX_SIDES:
+                continue
+            if (
+                stamp[top] == pass_id
+                or stamp[bottom] == pass_id
+                or stamp[left] == pass_id
+                or stamp[right] == pass_id
+            ):
+                continue
+            # keep what an undo needs
+            old_a = pos[a].copy()
+            old_b = pos[b].copy()
+            old_vn = vertex_neighbors[a].copy(), vertex_neighbors[b].copy()
+            old_vc = vertex_cells[a].copy(), vertex_cells[b].copy()
+            old_a2 = vertex_neighbors[a2].copy()
+            old_b2 = vertex_neighbors[b2].copy()
+            cells = np.array([top, bottom, left, right])
+            old_cv = np.empty((4, cell_vertices.shape[1]), dtype=cell_vertices.dtype)
+            old_cs = np.empty(4, dtype=cell_sides.dtype)
+            for k in range(4):
+                old_cv[k] = cell_vertices[cells[k]]
+                old_cs[k] = cell_sides[cells[k]]
+            # new geometry: the edge turned by +90 degrees about its midpoint
+            mx = pos[a, 0] + 0.5 * dx
+            my = pos[a, 1] + 0.5 * dy
+            if length > 0.0:
+                px = -dy / length
+                py = dx / length
+            else:
+                px = 0.0
+                py = 1.0
+            _place(pos, a, mx + 0.5 * l_new * px, my + 0.5 * l_new * py, lx, ly, offset)
+            _place(pos, b, mx - 0.5 * l_new * px, my - 0.5 * l_new * py, lx, ly, offset)
+            # new topology
+            vertex_neighbors[a, 0] = b
+            vertex_neighbors[a, 1] = b2
+            vertex_neighbors[a, 2] = a1
+            vertex_cells[a, 0] = right
+            vertex_cells[a, 1] = top
+            vertex_cells[a, 2] = left
+            vertex_neighbors[b, 0] = a
+            vertex_neighbors[b, 1] = a2
+            vertex_neighbors[b, 2] = b1
+            vertex_cells[b, 0] = left
+            vertex_cells[b, 1] = bottom
+            vertex_cells[b, 2] = right
+            vertex_neighbors[a2, _slot(vertex_neighbors[a2], a)] = b
+            vertex_neighbors[b2, _slot(vertex_neighbors[b2], b)] = a
+            _remove(cell_vertices, cell_sides, top, b)
+            _remove(cell_vertices, cell_sides, bottom, a)
+            _insert_before(cell_vertices, cell_sides, left, b, a)
+            _insert_before(cell_vertices, cell_sides, right, a, b)
+            ok = True
+            for c in cells:
+                if _cell_area(pos, cell_vertices, cell_sides, c, lx, ly, offset) <= 0.0:
+                    ok = False
+            if not ok:
+                pos[a] = old_a
+                pos[b] = old_b
+                vertex_neighbors[a] = old_vn[0]
+                vertex_neighbors[b] = old_vn[1]
+                vertex_cells[a] = old_vc[0]
+                vertex_cells[b] = old_vc[1]
+                vertex_neighbors[a2] = old_a2
+                vertex_neighbors[b2] = old_b2
+                for k in range(4):
+                    cell_vertices[cells[k]] = old_cv[k]
+                    cell_sides[cells[k]] = old_cs[k]
+                continue
+            for k in range(4):
+                stamp[cells[k]] = pass_id
+            count += 1
+            break  # the neighbours of a have changed: move on to the next vertex
+    return count

@@ -1,0 +1,68 @@
+"""Overdamped shear dynamics: energy balance, adaptive step, liquid startup with T1s."""
+
+import numpy as np
+import pytest
+
+from rheoframe.flow import Flow
+from rheoframe.models.vertex import CellInversionError, VertexModel
+from rheoframe.models.vertex.dynamics import advance
+from rheoframe.models.vertex.observables import stress
+from rheoframe.models.vertex.tiling import check_topology
+
+
+def test_energy_balance_along_trajectory():
+    """dE/dt = gd A_box Sigma_xy - sum |F|^2 / zeta, by central differences in time."""
+    dt, gd = 1e-3, 0.5
+    system = VertexModel(3.7, n_cells=64, seed=0, dt=dt, zeta=2.0).system()
+    area = system.tissue.box_area
+    energy, rhs, time = [], [], 0.0
+    for _ in range(60):
+        energy.append(system.energy())
+        rhs.append(gd * area * stress(system)[0, 1] - np.sum(system.force**2) / 2.0)
+        time, steps, n_t1 = advance(system, time, time + dt, gd)
+        assert steps == 1 and n_t1 == 0
+    energy, rhs = np.array(energy), np.array(rhs)
+    dEdt = (energy[2:] - energy[:-2]) / (2 * dt)
+    assert np.max(np.abs(dEdt - rhs[1:-1])) < 1e-3 * np.max(np.abs(rhs))
+
+
+def test_adaptive_step_rule():
+    model = VertexModel(3.8, n_cells=32, seed=2)
+    system = model.system()
+    lmin, fmax, _ = system.compute()
+    time, steps, _ = advance(system, 0.0, 1e6, 0.1, max_steps=1)
+    assert steps == 1
+    assert time == pytest.approx(min(0.01 * lmin / fmax, model.physics.dt_max), rel=1e-12)
+    assert system.tissue.strain == pytest.approx(0.1 * time, rel=1e-12)
+
+
+def test_liquid_startup_rearranges_and_saturates():
+    model = VertexModel(4.0, n_cells=64, seed=1)
+    response = model.respond(Flow.simple_shear(0.1), np.linspace(0, 4, 41) / 0.1)
+    gamma, sxy, t1 = response.strain, response.shear_stress, response["t1_count"]
+    assert np.all(np.diff(t1) >= 0) and t1[-1] > 50
+    assert abs(sxy[0]) < 1e-4  # liquid rest state: no stress
+    late = sxy[gamma >= 2]
+    assert late.mean() > 0.05
+    assert late.std() < 0.35 * late.mean()
+    # T1s continue at a steady rate in the flowing state
+    assert t1[-1] - t1[gamma.searchsorted(3)] > 0.2 * (t1[-1] - t1[gamma.searchsorted(2)])
+
+
+def test_invariants_hold_throughout_a_startup():
+    system = VertexModel(3.9, n_cells=32, seed=4).system()
+    time, total = 0.0, 0
+    for k in range(1, 21):
+        time, _, n_t1 = advance(system, time, 0.5 * k, 0.4)
+        total += n_t1
+        check_topology(system.tissue)
+        system.compute()
+        assert np.all(system.area > 0)
+        assert system.area.sum() == pytest.approx(system.tissue.box_area, rel=1e-12)
+    assert total > 0 and system.tissue.strain == pytest.approx(4.0)
+
+
+def test_too_large_fixed_step_is_caught():
+    system = VertexModel(3.7, n_cells=32, seed=0, dt=20.0).system()
+    with pytest.raises(CellInversionError):
+        advance(system, 0.0, 400.0, 0.5)
