@@ -43,11 +43,20 @@ class FluidityMaxwell(ConstitutiveModel):
         return {"orientation": np.zeros((2, 2)), "fluidity": 0.0}
 
     def closed_form_steady(self, kind: str, rates: np.ndarray):
-        """Simple shear: ``a = f``, ``sxy = gd / a``, ``sxx = 2 sxy^2``, ``syy = 0``."""
-        if kind != "simple_shear":
-            return None
+        """Exact steady states.
+
+        Simple shear: ``a = f(gd)``, ``sxy = gd / a``, ``sxx = 2 sxy^2``, ``syy = 0``.
+        Planar extension at ``e``: ``a = f(2e)``, ``sxx = 2e / (a - 2e)``,
+        ``syy = -2e / (a + 2e)``, ``sxy = 0``; ``ValueError`` at and past the divergence
+        ``a = 2e``, i.e. ``e >= (beta - 1) / tau0``.
+        """
         rates = np.asarray(rates, dtype=float)
-        sigma, a = _steady_orientation(rates, self.beta, self.tau0)
+        if kind == "simple_shear":
+            sigma, a = _steady_orientation(rates, self.beta, self.tau0)
+        elif kind == "planar_extension":
+            sigma, a = _steady_extension(rates, self.beta, self.tau0, type(self).__name__)
+        else:
+            return None
         return self.modulus * sigma, {"orientation": sigma, "fluidity": a}
 
 
@@ -59,3 +68,24 @@ def _steady_orientation(rates: np.ndarray, beta: float, tau0: float):
     sigma[:, 0, 1] = sigma[:, 1, 0] = sxy
     sigma[:, 0, 0] = 2 * sxy**2
     return sigma, a
+
+
+def _steady_extension(rates: np.ndarray, beta: float, tau0: float, model: str):
+    """Steady orientation tensor ``(n, 2, 2)`` and fluidity ``(n,)`` in planar extension.
+
+    With ``b = f(2e) / (2e) = beta / (1 + tau0 e)`` the steady stretch is
+    ``sxx = 1 / (b - 1)``, ``syy = -1 / (b + 1)``: it depends on ``e`` only through ``b`` and
+    diverges at ``b = 1``, the critical rate ``(beta - 1) / tau0``.  Raises ``ValueError``
+    naming the first rate at or past it (``model`` names the model in the message).
+    """
+    b = beta / (1 + tau0 * rates)
+    if np.any(b <= 1):
+        critical = max(beta - 1.0, 0.0) / tau0 if tau0 > 0 else 0.0
+        raise ValueError(f"{model} has no steady planar_extension at rate "
+                         f"{rates[b <= 1][0]:g}: the stretch sxx = 1/(b - 1), "
+                         f"b = beta/(1 + tau0 e), is past its divergence at the critical rate "
+                         f"(beta - 1)/tau0 = {critical:g}")
+    sigma = np.zeros((rates.size, 2, 2))
+    sigma[:, 0, 0] = 1 / (b - 1)
+    sigma[:, 1, 1] = -1 / (b + 1)
+    return sigma, 2 * rates * b

@@ -48,6 +48,9 @@ class Maxwell(ConstitutiveModel):
             except np.linalg.LinAlgError:
                 sigma[n] = np.nan
             if not np.linalg.eigvalsh(sigma[n] + np.eye(2)).min() > 0:
+                critical = "" if kind != "planar_extension" else (
+                    f" (critical rate 1/(2 relaxation_time) = {0.5 / lam:g})")
                 raise ValueError(f"Maxwell has no steady {kind} at rate {r:g}: "
-                                 f"rate * relaxation_time = {r * lam:g} is past the divergence")
+                                 f"rate * relaxation_time = {r * lam:g} is past the "
+                                 f"divergence{critical}")
         return self.modulus * sigma, {"orientation": sigma}

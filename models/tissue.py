@@ -19,7 +19,7 @@ from rheoframe.fields import Parameter, Scalar, SymmetricTensor
 from rheoframe.model import ConstitutiveModel
 from rheoframe.tensor import deviator, double_dot, positive_definite
 
-from .fluidity import _steady_orientation, fluidity_drive
+from .fluidity import _steady_extension, _steady_orientation, fluidity_drive
 
 __all__ = ["TissueModel"]
 
@@ -85,17 +85,28 @@ class TissueModel(ConstitutiveModel):
         return self.C * max(p0_2star - self.p0, 0.0) / self.beta
 
     def closed_form_steady(self, kind: str, rates: np.ndarray):
-        """Exact steady simple shear: ``a = f``, ``sxy = (1 + tau0 gd/2)/beta``,
-        ``sxx = 2 sxy^2``, ``p`` the larger root of ``(p - p0)(p - P) = tau_p gd``."""
-        if kind != "simple_shear":
-            return None
+        """Exact steady states; ``p`` is the larger root of ``(p - p0)(p - P) = tau_p gd``
+        with ``P = p0* + alpha sigma:sigma`` and ``gd`` the invariant rate.
+
+        Simple shear: ``a = f``, ``sxy = (1 + tau0 gd/2)/beta``, ``sxx = 2 sxy^2``.
+        Planar extension at ``e`` (``gd = 2e``): ``a = f(2e)``, ``sxx = 2e / (a - 2e)``,
+        ``syy = -2e / (a + 2e)``; ``ValueError`` at and past the divergence
+        ``e >= (beta - 1) / tau0``.
+        """
         rates = np.asarray(rates, dtype=float)
-        sigma, a = _steady_orientation(rates, self.beta, self.tau0)
+        if kind == "simple_shear":
+            sigma, a = _steady_orientation(rates, self.beta, self.tau0)
+            gd = rates
+        elif kind == "planar_extension":
+            sigma, a = _steady_extension(rates, self.beta, self.tau0, type(self).__name__)
+            gd = 2 * rates
+        else:
+            return None
         d = self.p0_star + self.alpha * np.sum(sigma**2, axis=(1, 2)) - self.p0   # P - p0
-        root = np.sqrt(d**2 + 4 * self.tau_p * rates)
+        root = np.sqrt(d**2 + 4 * self.tau_p * gd)
         with np.errstate(divide="ignore", invalid="ignore"):
-            q = np.where(d > 0, (d + root) / 2, 2 * self.tau_p * rates / (root - d))
-        q = np.where((d <= 0) & (rates == 0), 0.0, q)
+            q = np.where(d > 0, (d + root) / 2, 2 * self.tau_p * gd / (root - d))
+        q = np.where((d <= 0) & (gd == 0), 0.0, q)
         stress = self.C * q[:, None, None] * (sigma - 0.5 * np.trace(sigma, axis1=1, axis2=2)
                                               [:, None, None] * np.eye(2))
         return stress, {"perimeter": self.p0 + q, "orientation": sigma, "fluidity": a}

@@ -6,6 +6,9 @@
 * Fig. 2, right column (``gd = 1e-3``, ``p0 = 3.50..4.00``): stress, ``sigma_xy`` and ``p``
   vs strain.
 * Fig. 3, right column: steady stress, ``sigma_xy`` and ``p`` vs rate.
+
+Beyond the paper (:func:`protocol_data`): every other protocol on the tissue model, for a
+solid (``p0 = 3.70``) and a liquid (``p0 = 4.00``).
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ from .flow import Flow
 from .models import TissueModel
 from .protocols import FlowCurve, Startup
 
-__all__ = ["Panel", "figure_data", "write_figures", "GAMMA_C_LEVEL"]
+__all__ = ["Panel", "figure_data", "protocol_data", "write_figures", "GAMMA_C_LEVEL"]
 
 GAMMA_C_LEVEL = 1e-5
 FIG1_P0 = np.round(np.arange(3.80, 4.1001, 0.05), 2)
@@ -102,6 +105,73 @@ def figure_data(n: int = 2001, solver=None, strain: float = 10.0) -> list[Panel]
     return panels
 
 
+PROTOCOL_P0 = (3.70, 4.00)
+
+
+def protocol_data() -> list[Panel]:
+    """Panels of the protocols the paper does not study, on the tissue model."""
+    from .protocols import (
+        AmplitudeSweep,
+        Cessation,
+        ExtensionalFlowCurve,
+        Oscillatory,
+        PlanarExtension,
+        StepStrain,
+    )
+    from .protocols.extension import extensional_viscosity
+
+    panels = []
+    # planar extension: steady eta_P, Trouton ratio (critical rate e_c = (beta - 1)/tau0 = 1)
+    rates = np.geomspace(1e-6, 0.99, 71)
+    ext = [ExtensionalFlowCurve(rates).run(TissueModel(p0=p0)) for p0 in PROTOCOL_P0]
+    shear = [FlowCurve(2 * rates).run(TissueModel(p0=p0)) for p0 in PROTOCOL_P0]  # same |D|
+    eta = [extensional_viscosity(f) for f in ext]
+    trouton = [h * 2 * rates / s.shear_stress for h, s in zip(eta, shear, strict=True)]
+    for key, label, ys in (("viscosity", "eta_P = (S_xx - S_yy)/e", eta),
+                           ("trouton", "eta_P(e)/eta_S(2e)", trouton)):
+        panels.append(Panel(f"extension_{key}", f"Planar extension: {label}",
+                            _curves("rate", rates, PROTOCOL_P0, ys), "extension rate e", label,
+                            logx=True, logy=True))
+    runs = [PlanarExtension(1e-3, 5.0, 1001).run(TissueModel(p0=p0)) for p0 in PROTOCOL_P0]
+    panels.append(Panel("extension_startup", "Planar extension startup, e = 1e-3",
+                        _curves("strain", runs[0].strain, PROTOCOL_P0,
+                                [r.normal_stress_difference for r in runs]),
+                        "Hencky strain", "N = S_xx - S_yy"))
+    # step strain: G(t, g0) for small and large steps
+    amplitudes = (0.01, 0.1, 1.0)
+    steps = {(p0, g0): StepStrain(g0, 20.0, n=121) for p0 in PROTOCOL_P0 for g0 in amplitudes}
+    G = {f"p0={p0:.2f} g0={g0:g}": s.relaxation_modulus(s.run(TissueModel(p0=p0)))[1:]
+         for (p0, g0), s in steps.items()}
+    t = steps[PROTOCOL_P0[0], amplitudes[0]].times()[1:]               # shared grid, t > 0
+    panels.append(Panel("step_strain_modulus", "Step strain: G(t, g0)", {"time": t, **G},
+                        "time", "G(t, g0)", logx=True))
+    # cessation after steady shear
+    stop = Cessation(0.1, None, 500.0, n=121)
+    runs = [stop.run(TissueModel(p0=p0)) for p0 in PROTOCOL_P0]
+    for key, get in (("shear stress", lambda r: r.shear_stress[1:]),
+                     ("p", lambda r: r["perimeter"][1:])):
+        panels.append(Panel(f"cessation_{key.split()[-1]}", f"Cessation at gd = 0.1: {key}",
+                            _curves("time", stop.times()[1:], PROTOCOL_P0,
+                                    [get(r) for r in runs]),
+                            "time since stop", key, logx=True))
+    models = [TissueModel(p0=p0) for p0 in PROTOCOL_P0]
+    loops = [Oscillatory(1.0, 1.0).run(m).response for m in models]
+    cols = {"strain": loops[0].strain}
+    cols.update({f"p0={m.p0:.2f}": r.shear_stress for m, r in zip(models, loops, strict=True)})
+    panels.append(Panel("oscillatory_lissajous", "LAOS: g0 = 1, w = 1 (last period)", cols,
+                        "strain", "shear stress"))
+    amplitudes = np.logspace(-2, 0.5, 16)
+    sweeps = [AmplitudeSweep(amplitudes, frequency=1.0).run(m) for m in models]
+    cols = {"amplitude": amplitudes}
+    for m, sw in zip(models, sweeps, strict=True):
+        cols[f"G'_p0={m.p0:.2f}"] = sw.storage_modulus
+        cols[f"G''_p0={m.p0:.2f}"] = sw.loss_modulus
+    panels.append(Panel("oscillatory_amplitude_sweep", "LAOS amplitude sweep, w = 1", cols,
+                        "strain amplitude", "G', G''", logx=True, logy=True,
+                        style={k: "--" for k in cols if k.startswith("G''")}))
+    return panels
+
+
 def _plot(panel: Panel, path: Path) -> None:
     import matplotlib
 
@@ -130,7 +200,7 @@ def write_figures(out: str | Path, n: int = 2001) -> list[Path]:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     written = []
-    for panel in figure_data(n=n):
+    for panel in figure_data(n=n) + protocol_data():
         cols = panel.columns
         csv = out / f"{panel.name}.csv"
         np.savetxt(csv, np.column_stack(list(cols.values())), delimiter=",",

@@ -25,7 +25,10 @@ def _newton(system, y, c, tol: float, max_iter: int = 50):
     for _ in range(max_iter):
         system.rhs(x, c, f)
         system.jacobian(x, c, J)
-        dx = np.linalg.solve(J, -f)
+        try:
+            dx = np.linalg.solve(J, -f)
+        except np.linalg.LinAlgError:       # singular: no isolated steady state here
+            return None, None
         x += dx
         if np.all(np.abs(dx) <= tol * (np.abs(x) + 1e-300)):
             system.rhs(x, c, f)
@@ -72,7 +75,11 @@ def integrate_steady_state(model, flow: Flow, *, solver=None, window: float = 20
     y = _to_unknowns(system, state, params, flow.rate)
     start, end = 0.0, window
     while start < max_strain:
-        y = solver.solve(system, y, c, np.array([start, end])).y[-1].copy()
+        try:
+            y = solver.solve(system, y, c, np.array([start, end])).y[-1].copy()
+        except SolverError as exc:
+            raise SolverError(f"{model!r}: integrating towards a steady {flow.kind} state at "
+                              f"rate {flow.rate:g}: {exc}") from None
         root, J = _newton(system, y, c, tol)
         if root is not None:
             close = np.all(np.abs(root - y) <= np.sqrt(tol) * (np.abs(root) + np.sqrt(tol)))

@@ -5,7 +5,7 @@ import pytest
 
 import rheoframe as rf
 from rheoframe.cli import main
-from rheoframe.figures import figure_data
+from rheoframe.figures import figure_data, protocol_data
 
 
 @pytest.mark.slow
@@ -32,9 +32,11 @@ def test_cli_writes_every_panel(tmp_path, capsys):
     out = capsys.readouterr().out
     assert str(tmp_path) in out and " s" in out
     csvs = sorted(tmp_path.glob("*.csv"))
-    assert len(csvs) == 9 and len(list(tmp_path.glob("*.png"))) == 9
+    n_panels = len(figure_data(n=11)) + len(protocol_data())
+    assert len(csvs) == n_panels and len(list(tmp_path.glob("*.png"))) == n_panels
     for csv in csvs:
         header = csv.read_text().splitlines()[0].split(",")
         data = np.loadtxt(csv, delimiter=",", skiprows=1)
-        assert data.shape[1] == len(header) and header[0] in ("strain", "rate", "p0")
+        assert data.shape[1] == len(header) and header[0] in ("strain", "rate", "p0",
+                                                              "amplitude", "time")
         assert np.all(np.isfinite(data))

@@ -26,3 +26,12 @@ def test_protocols_run_unchanged():
     curve = FlowCurve([0.2, 0.4], options={"strain": 2.0, "n": 21}).run(model)
     assert curve.stress.shape == (2, 2, 2)
     assert np.all(np.isfinite(np.array(curve.info["stress_error"])))
+
+
+def test_oscillatory_runs_on_the_vertex_model_unchanged():
+    from rheoframe.protocols import Oscillatory
+
+    osc = Oscillatory(amplitude=0.05, frequency=0.5, cycles=3, points_per_cycle=32, tol=0.5)
+    res = osc.run(VertexModel(p0=3.6, n_cells=32, seed=0))
+    assert res.analysis.storage_modulus > 0 and np.isfinite(res.analysis.loss_modulus)
+    assert res.response.shear_stress.shape == (3 * 32 + 1,)

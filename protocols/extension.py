@@ -1,0 +1,194 @@
+"""Planar extension: startup at constant extension rate, and the steady extensional flow curve.
+
+The flow is ``L = diag(e, -e)`` (``v_x = e x``, ``v_y = -e y``): the Hencky strain is ``e t``
+and the invariant rate ``sqrt(2 D:D) = 2 e``.  The observables are the normal-stress
+difference ``N = S_xx - S_yy`` (``Response.normal_stress_difference``) and the planar
+extensional viscosity
+
+    ``eta_P = (S_xx - S_yy) / e``     (transient: ``eta_P^+(t)``, steady: ``eta_P(e)``),
+
+whose Newtonian value is ``4 eta`` (``S = 2 eta D`` gives ``S_xx - S_yy = 4 eta e``).  The
+Trouton ratio ``eta_P(e) / eta_S(2 e)``, at the same invariant rate in shear, is 4 for a
+Newtonian liquid.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rheoframe.flow import Flow
+from rheoframe.response import FlowCurveResponse, Response
+from rheoframe.solvers import SolverError
+
+__all__ = ["PlanarExtension", "ExtensionalFlowCurve", "extensional_viscosity"]
+
+KIND = "planar_extension"
+VISCOSITY = "eta_P = (S_xx - S_yy) / e; Newtonian eta_P = 4 eta"
+
+
+def extensional_viscosity(result: Response | FlowCurveResponse) -> np.ndarray:
+    """Planar extensional viscosity ``eta_P = (S_xx - S_yy) / e``, shape ``(n,)``.
+
+    Parameters
+    ----------
+    result : Response or FlowCurveResponse
+        A :class:`PlanarExtension` response (transient ``eta_P^+(t)`` at its one rate) or an
+        :class:`ExtensionalFlowCurve` (steady ``eta_P(e)``, one rate per row).
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        In units of stress x time (the model's modulus times its time unit).
+    """
+    if result.flow.get("kind") != KIND:
+        raise ValueError(f"extensional viscosity needs a {KIND} result, got flow "
+                         f"{result.flow.get('kind')!r}")
+    rate = result.rate if isinstance(result, FlowCurveResponse) else result.flow["rate"]
+    return result.normal_stress_difference / rate
+
+
+@dataclass(frozen=True)
+class PlanarExtension:
+    """Startup of planar extension at rate ``e`` up to Hencky strain ``e t``, from rest.
+
+    Past a model's steady-state divergence (UCM: ``e lambda >= 1/2``; the fluidity and
+    tissue models: ``e >= (beta - 1)/tau0``) the stretch grows exponentially in Hencky
+    strain, e.g. UCM ``S_xx ~ exp((2 - 1/(e lambda)) e t)``: the run returns that growth as
+    long as it is representable and raises :class:`~rheoframe.solvers.SolverError` (naming
+    the protocol, the material, the rate and the time reached) once it is not.
+
+    Parameters
+    ----------
+    rate : float
+        Extension rate ``e > 0`` (1/time).
+    strain : float
+        Final Hencky strain ``e t_max > 0``.
+    n : int
+        Number of outputs, uniformly spaced in Hencky strain from 0 (``n >= 2``).
+
+    Examples
+    --------
+    >>> import rheoframe as rf
+    >>> r = rf.protocols.PlanarExtension(rate=0.1, strain=5.0, n=51).run(rf.models.Maxwell())
+    >>> eta = rf.protocols.extension.extensional_viscosity(r)    # eta_P^+(t), shape (51,)
+    """
+
+    rate: float
+    strain: float
+    n: int = 2001
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.rate) and self.rate > 0):
+            raise ValueError(f"rate = {self.rate!r} must be a finite number > 0")
+        if not (np.isfinite(self.strain) and self.strain > 0):
+            raise ValueError(f"strain = {self.strain!r} must be a finite number > 0")
+        if int(self.n) != self.n or self.n < 2:
+            raise ValueError(f"n = {self.n!r} must be an integer >= 2")
+
+    @property
+    def flow(self) -> Flow:
+        return Flow.planar_extension(self.rate)
+
+    def times(self) -> np.ndarray:
+        """Output times ``linspace(0, strain, n) / rate``, shape ``(n,)``."""
+        return np.linspace(0.0, self.strain, int(self.n)) / self.rate
+
+    def run(self, material, **options) -> Response:
+        """Run on any material (``respond(flow, times, **options)``).
+
+        Returns
+        -------
+        Response
+            ``normal_stress_difference`` is ``N(t)``; :func:`extensional_viscosity` gives
+            ``eta_P^+(t)``; ``info["protocol"]`` records the rate, strain and convention.
+
+        Raises
+        ------
+        SolverError
+            If the material fails or returns a non-finite stress before ``t_max``.
+        """
+        times = self.times()
+        try:
+            response = material.respond(self.flow, times, **options)
+            failure = None if np.all(np.isfinite(response.stress)) else "non-finite stress"
+        except SolverError as exc:
+            failure = str(exc)
+        if failure is not None:
+            reached = self._time_reached(material, times, options)
+            raise SolverError(f"{self!r} on {material!r}: stress finite only up to time "
+                              f"{reached:g} (Hencky strain {self.rate * reached:g}) of "
+                              f"t_max = {times[-1]:g}, as when a stretch grows without bound "
+                              f"past a steady-state divergence ({failure})") from None
+        response.info["protocol"] = {"name": "PlanarExtension", "rate": self.rate,
+                                     "strain": self.strain, "n": int(self.n),
+                                     "viscosity": VISCOSITY}
+        return response
+
+    def _time_reached(self, material, times: np.ndarray, options: dict) -> float:
+        """The last output time up to which ``material`` responds with a finite stress
+        (bisection over the outputs; only on the failure path)."""
+        good, bad = 1, times.size          # respond(times[:good]) succeeds, [:bad] does not
+        while bad - good > 1:
+            mid = (good + bad) // 2
+            try:
+                ok = np.all(np.isfinite(material.respond(self.flow, times[:mid],
+                                                         **options).stress))
+            except SolverError:
+                ok = False
+            good, bad = (mid, bad) if ok else (good, mid)
+        return float(times[good - 1])
+
+
+@dataclass(frozen=True)
+class ExtensionalFlowCurve:
+    """Steady planar extension at each of ``rates``: ``N(e)`` and ``eta_P(e)``.
+
+    Uses the material's vectorised ``steady_states("planar_extension", rates)`` when it has
+    one (closed forms where a model has them, else verified integration), else its
+    ``steady_state(flow)`` per rate.  A rate at or past a steady-state divergence raises the
+    model's ``ValueError`` (naming the rate and the critical rate).
+
+    Parameters
+    ----------
+    rates : array_like, shape (n,)
+        Extension rates ``e > 0`` (1/time).
+    options : dict
+        Passed to the material (e.g. ``method="integrate"``).
+    """
+
+    rates: np.ndarray
+    options: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        rates = np.atleast_1d(np.asarray(self.rates, dtype=float))
+        if rates.ndim != 1 or rates.size == 0:
+            raise ValueError("rates must be a non-empty 1-D array")
+        if not np.all(np.isfinite(rates) & (rates > 0)):
+            raise ValueError("rates must be finite and > 0")
+        object.__setattr__(self, "rates", rates)
+
+    def run(self, material) -> FlowCurveResponse:
+        """Steady states of ``material``; one row per rate.
+
+        Returns
+        -------
+        FlowCurveResponse
+            ``normal_stress_difference`` is ``N(e)``; :func:`extensional_viscosity` gives
+            ``eta_P(e)``.
+        """
+        if hasattr(material, "steady_states"):
+            stress, fields, info = material.steady_states(KIND, self.rates, **self.options)
+        else:
+            states = [material.steady_state(Flow.of_kind(KIND, r), **self.options)
+                      for r in self.rates]
+            stress = np.stack([s.stress for s in states])
+            fields = {k: np.stack([s.fields[k] for s in states]) for k in states[0].fields}
+            info = {"method": states[0].method,
+                    "stress_error": np.stack([s.stress_error for s in states]).tolist()}
+        info["protocol"] = {"name": "ExtensionalFlowCurve", "n": int(self.rates.size),
+                            "viscosity": VISCOSITY}
+        return FlowCurveResponse(stress=stress, fields=fields, parameters=material.parameters,
+                                 model=type(material).__name__,
+                                 flow={"kind": KIND, "rate": None}, info=info, rate=self.rates)

@@ -1,0 +1,187 @@
+"""The instantaneous strain step: the exact limit of an ever faster ramp.
+
+A ramp of strain at constant rate ``r`` integrates, against strain ``s = r t``,
+
+    dy/ds = f(y; r) / r,
+
+with ``y`` the unknowns of the time-clock system (``field - reference`` for scalars with a
+reference, tensor components as they are, no rate scaling).  A step is the limit
+``r -> inf``: this module derives, once per model class and flow pattern,
+
+    F(y) = lim_{eps -> 0+} f(y; 1/eps) eps
+
+with sympy, and integrates ``dy/ds = F(y)`` over ``[0, strain]``.  What survives the limit is
+the kinematics; what relaxes at a finite rate drops out.  For the tissue model, for instance,
+``c = sigma + I`` maps affinely (``c -> F c F^T``), ``p`` grows by the strain and ``a`` tends
+to ``(2 beta / tau0)(1 - exp(-strain))``.  The relaxation terms being gone, the limit system
+is not stiff; it is integrated with DOP853 at ``rtol = 1e-12``.
+
+Only continuum models (:class:`~rheoframe.model.ConstitutiveModel`) have a symbolic law to
+take the limit of; for any other material impose the step as a fast ramp.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import cache
+
+import numpy as np
+import sympy as sp
+
+from .derive import COMPONENTS, SIGNED_RATE, Variable, derive
+from .flow import SIMPLE_SHEAR
+from .integrate import initial_state
+from .model import ConstitutiveModel
+
+__all__ = ["StepSystem", "step_system", "instantaneous_step"]
+
+RTOL = 1e-12      # relative tolerance of the limit integration
+ATOL = 1e-16      # absolute floor, far below any resolved field value
+
+
+@dataclass(frozen=True)
+class StepSystem:
+    """The ``rate -> inf`` limit of one model class's strain-clock equations.
+
+    Attributes
+    ----------
+    model : str
+        Model class name.
+    variables : tuple of Variable
+        The unknowns (unpruned; ``rate_power == 0``), in order.
+    parameters : tuple of str
+        Order of the parameter vector ``c`` (the model's parameters; no rate).
+    rhs : tuple of sympy.Expr
+        ``F(y) = lim d y / d(strain)``, symbolic.
+    function : callable
+        ``function(y, c) -> ndarray`` of shape ``(len(variables),)``: ``F`` numerically.
+    """
+
+    model: str
+    variables: tuple[Variable, ...]
+    parameters: tuple[str, ...]
+    rhs: tuple[sp.Expr, ...]
+    function: Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+@cache
+def step_system(model_cls: type, shape: tuple = SIMPLE_SHEAR) -> StepSystem:
+    """Derive (once per class and flow pattern; cached) the instantaneous-step system.
+
+    Parameters
+    ----------
+    model_cls : type
+        A :class:`~rheoframe.model.ConstitutiveModel` subclass.
+    shape : 2x2 nested tuple
+        Velocity-gradient pattern ``L = rate * shape`` (default: simple shear).
+
+    Raises
+    ------
+    ValueError
+        If some ``d y / d(strain)`` has no finite limit as the rate grows (the model has no
+        instantaneous step; impose a finite ramp instead).
+    """
+    system = derive(model_cls, shape, clock="time", transform=True, flow_kind="step")
+    eps = sp.Symbol("eps", positive=True)                  # eps = 1 / rate
+    rhs = []
+    for variable, f in zip(system.variables, system.rhs, strict=True):
+        per_strain = sp.simplify((f / SIGNED_RATE).subs(SIGNED_RATE, 1 / eps))
+        limit = sp.limit(per_strain, eps, 0, "+")
+        if (limit.has(sp.oo, -sp.oo, sp.zoo, sp.nan, sp.Limit, sp.AccumBounds)
+                or eps in limit.free_symbols):
+            raise ValueError(f"{model_cls.__name__}: d {variable.label} / d strain has no "
+                             f"finite limit as the rate grows ({limit}); it has no "
+                             f"instantaneous step, impose a finite ramp instead")
+        rhs.append(limit)
+    parameters = tuple(model_cls._parameter_specs)
+    c = [sp.Symbol(k, real=True) for k in parameters]
+    numeric = sp.lambdify((list(system.y), c), rhs, modules="numpy")
+
+    def function(y: np.ndarray, cvec: np.ndarray) -> np.ndarray:
+        return np.array(numeric(y, cvec), dtype=float)
+
+    return StepSystem(model_cls.__name__, system.variables, parameters, tuple(rhs), function)
+
+
+def _unknowns(system: StepSystem, state: dict, parameters: dict) -> np.ndarray:
+    y = np.empty(len(system.variables))
+    for k, v in enumerate(system.variables):
+        value = state[v.field]
+        if v.component is not None:
+            y[k] = value[COMPONENTS[v.component]]
+        else:
+            y[k] = float(value) - (parameters[v.reference] if v.reference else 0.0)
+    return y
+
+
+def _fields(model: ConstitutiveModel, system: StepSystem, y: np.ndarray) -> dict:
+    parameters = model.parameters
+    fields = {name: np.zeros((2, 2)) for name, spec in type(model)._field_specs.items()
+              if spec.rank == 2}
+    for k, v in enumerate(system.variables):
+        if v.component is not None:
+            i, j = COMPONENTS[v.component]
+            fields[v.field][i, j] = fields[v.field][j, i] = y[k]
+        else:
+            fields[v.field] = float(y[k] + (parameters[v.reference] if v.reference else 0.0))
+    return fields
+
+
+def instantaneous_step(model: ConstitutiveModel, strain: float, *,
+                       shape: tuple = SIMPLE_SHEAR,
+                       initial: dict | None = None) -> dict[str, float | np.ndarray]:
+    """The state right after an instantaneous step of ``strain``.
+
+    Parameters
+    ----------
+    model : ConstitutiveModel
+        The continuum model.
+    strain : float
+        Step amplitude ``> 0`` (dimensionless): shear strain, or ``rate * t`` for another
+        pattern.
+    shape : 2x2 nested tuple
+        Velocity-gradient pattern of the step (default: simple shear,
+        ``Flow.simple_shear(1).shape``).
+    initial : dict, optional
+        State before the step by field name (default: :meth:`rest_state`).
+
+    Returns
+    -------
+    dict
+        The state after the step: scalars as floats, tensors as ``(2, 2)`` arrays; ready to
+        pass as ``initial`` to ``model.respond``.
+
+    Raises
+    ------
+    TypeError
+        If ``model`` is not a :class:`~rheoframe.model.ConstitutiveModel`.
+    ValueError
+        If ``strain`` is not finite and ``> 0``, or the limit diverges for this model or at
+        these parameters (e.g. a fluidity drive that grows without bound with the rate).
+    """
+    if not isinstance(model, ConstitutiveModel):
+        raise TypeError(f"{type(model).__name__} has no symbolic law to take the "
+                        f"instantaneous-step limit of; impose the step as a finite ramp")
+    if not (np.isfinite(strain) and strain > 0):
+        raise ValueError(f"strain = {strain!r} must be a finite number > 0")
+    from scipy.integrate import solve_ivp
+
+    system = step_system(type(model), shape)
+    parameters = model.parameters
+    c = np.array([parameters[k] for k in system.parameters])
+    y0 = _unknowns(system, initial_state(model, initial), parameters)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slope = system.function(y0, c)
+    if not np.all(np.isfinite(slope)):
+        bad = [v.label for v, s in zip(system.variables, slope, strict=True)
+               if not np.isfinite(s)]
+        raise ValueError(f"{model!r}: d {', '.join(bad)} / d strain diverges as the rate "
+                         f"grows at these parameters; no instantaneous step, impose a finite "
+                         f"ramp instead")
+    sol = solve_ivp(lambda s, y: system.function(y, c), (0.0, float(strain)), y0,
+                    method="DOP853", rtol=RTOL, atol=ATOL)
+    if not (sol.success and np.all(np.isfinite(sol.y[:, -1]))):
+        raise ValueError(f"{model!r}: the instantaneous step of strain {strain:g} failed at "
+                         f"strain {sol.t[-1]:.6g}: {sol.message}")
+    return _fields(model, system, sol.y[:, -1])
