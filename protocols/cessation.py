@@ -8,7 +8,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rheoframe.flow import Flow
+from rheoframe.flow import Flow, FlowHistory
+from rheoframe.material import restartable
 from rheoframe.response import Response
 from rheoframe.solvers import SolverError
 
@@ -83,6 +84,25 @@ class Cessation:
                 "duration": self.duration, "n": int(self.n), "spacing": self.spacing,
                 "decades": self.decades}
 
+    def _run_history(self, material, **options) -> Response:
+        """Shear and relaxation as one piecewise flow, for materials that cannot restart
+        from a state (simulations); needs a finite ``strain_before``."""
+        if self.steady:
+            raise ValueError(f"{type(material).__name__} cannot start from a steady state: "
+                             f"give a finite strain_before")
+        stop = self.strain_before / self.rate
+        history = FlowHistory((Flow.simple_shear(self.rate), Flow.simple_shear(0.0)),
+                              (stop, np.inf))
+        response = material.respond(history, np.concatenate([[0.0], stop + self.times()]),
+                                    **options)
+        before = {"rate": self.rate, "strain": self.strain_before, "method": "startup"}
+        cut = slice(1, None)
+        return dataclasses.replace(
+            response, stress=response.stress[cut], time=response.time[cut] - stop,
+            strain=np.zeros(self.times().size),
+            fields={k: v[cut] for k, v in response.fields.items()},
+            info={**response.info, "protocol": self._describe(), "before_stop": before})
+
     def run(self, material, **options) -> Response:
         """Shear, stop, relax; ``options`` go to ``material.respond`` (e.g. ``solver``).
 
@@ -93,6 +113,8 @@ class Cessation:
             flow of the failing phase (rate 0: the relaxation) and the clock reached.
         """
         flow = Flow.simple_shear(self.rate)
+        if not restartable(material):
+            return self._run_history(material, **options)
         try:
             if self.steady:
                 steady = material.steady_state(flow)

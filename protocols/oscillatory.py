@@ -11,13 +11,13 @@ more periods and reporting their difference.  The last period is analysed by
 
 from __future__ import annotations
 
-import inspect
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from rheoframe.flow import Flow
 from rheoframe.laos import OscillationAnalysis, analyse_oscillation
+from rheoframe.material import restartable
 from rheoframe.response import Response
 from rheoframe.solvers import Rosenbrock, SolverError
 
@@ -194,7 +194,7 @@ class Oscillatory:
         Materials whose ``respond`` takes no ``initial`` state (the vertex model) are run
         once for ``cycles`` periods (choose ``cycles`` and a ``tol`` that suits their noise).
         """
-        if "initial" not in inspect.signature(material.respond).parameters:
+        if not restartable(material):
             if self.cycles < 2:
                 raise ValueError("cycles must be >= 2 to check periodicity in a single run")
             return self._run_once(material)

@@ -7,7 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rheoframe.flow import Flow
+from rheoframe.flow import Flow, FlowHistory
+from rheoframe.material import restartable
 from rheoframe.response import Response
 from rheoframe.solvers import SolverError
 
@@ -130,6 +131,22 @@ class StepStrain:
                 "n": int(self.n), "ramp_time": self.ramp_time, "spacing": self.spacing,
                 "decades": self.decades}
 
+    def _run_history(self, material, **options) -> Response:
+        """Ramp and relaxation as one piecewise flow, for materials that cannot restart
+        from a state (simulations)."""
+        history = FlowHistory((Flow.simple_shear(self.amplitude / self.ramp_time),
+                               Flow.simple_shear(0.0)), (self.ramp_time, np.inf))
+        times = self.ramp_time + self.times()
+        response = material.respond(history, np.concatenate([[0.0], times]), **options)
+        cut = slice(1, None)
+        response = dataclasses.replace(
+            response, stress=response.stress[cut], time=response.time[cut] - self.ramp_time,
+            strain=np.full(times.size, self.amplitude),
+            fields={k: v[cut] for k, v in response.fields.items()})
+        info = {**response.info, "protocol": self._describe()}
+        info["relaxation_modulus"] = self.relaxation_modulus(response).tolist()
+        return dataclasses.replace(response, info=info)
+
     def run(self, material, **options) -> Response:
         """Step, then relax; ``options`` go to ``material.respond`` (e.g. ``solver``).
 
@@ -141,6 +158,8 @@ class StepStrain:
             An integration failed; the message names the protocol and its parameters, the
             flow of the failing phase (rate 0: the relaxation) and the clock reached.
         """
+        if self.ramp_time is not None and not restartable(material):
+            return self._run_history(material, **options)
         try:
             if self.ramp_time is None:
                 from rheoframe.step import instantaneous_step

@@ -8,7 +8,7 @@ Compose a model with a protocol::
 
 from . import models, protocols
 from .fields import Parameter, Scalar, SymmetricTensor
-from .flow import Flow
+from .flow import Flow, FlowHistory
 from .material import Material, SteadyState
 from .model import ConstitutiveModel
 from .response import FlowCurveResponse, Response, load
@@ -16,6 +16,6 @@ from .solvers import Odeint, Rosenbrock, Scipy, SolverError
 
 __version__ = "0.1.0"
 
-__all__ = ["models", "protocols", "Flow", "Material", "SteadyState", "ConstitutiveModel",
-           "Response", "FlowCurveResponse", "load", "Scalar", "SymmetricTensor", "Parameter",
-           "Rosenbrock", "Scipy", "Odeint", "SolverError"]
+__all__ = ["models", "protocols", "Flow", "FlowHistory", "Material", "SteadyState",
+           "ConstitutiveModel", "Response", "FlowCurveResponse", "load", "Scalar",
+           "SymmetricTensor", "Parameter", "Rosenbrock", "Scipy", "Odeint", "SolverError"]

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Flow"]
+__all__ = ["Flow", "FlowHistory"]
 
 SIMPLE_SHEAR = ((0, 1), (0, 0))
 PLANAR_EXTENSION = ((1, 0), (0, -1))
@@ -135,3 +135,73 @@ class Flow:
         """Plain-data description (for ``Response`` metadata)."""
         return {"kind": self.name, "rate": self.rate, "shape": [list(r) for r in self.shape],
                 "frequency": self.frequency}
+
+
+@dataclass(frozen=True)
+class FlowHistory:
+    """Piecewise-constant flow: ``segments[k]`` applies for ``durations[k]`` in turn.
+
+    Parameters
+    ----------
+    segments : tuple of Flow
+        Constant-rate flows of one velocity-gradient pattern.
+    durations : tuple of float
+        How long each lasts (time, ``> 0``); the last may be ``inf``.
+
+    Examples
+    --------
+    A step of strain 0.5 in 0.01 time units, then rest:
+
+    >>> h = FlowHistory((Flow.simple_shear(50.0), Flow.simple_shear(0.0)), (0.01, np.inf))
+    >>> float(h.strain(1.0))
+    0.5
+    """
+
+    segments: tuple
+    durations: tuple
+
+    def __post_init__(self) -> None:
+        segments, durations = tuple(self.segments), tuple(float(d) for d in self.durations)
+        if not segments or len(segments) != len(durations):
+            raise ValueError("segments and durations must be non-empty and of equal length")
+        if any(f.frequency is not None or f.shape != segments[0].shape for f in segments):
+            raise ValueError("segments must be constant-rate flows of one pattern")
+        if not all(d > 0 for d in durations) or not all(np.isfinite(durations[:-1])):
+            raise ValueError("durations must be > 0 (only the last may be inf)")
+        object.__setattr__(self, "segments", segments)
+        object.__setattr__(self, "durations", durations)
+
+    @property
+    def shape(self) -> tuple:
+        return self.segments[0].shape
+
+    @property
+    def kind(self) -> str:
+        return "history"
+
+    @property
+    def frequency(self) -> None:
+        return None
+
+    def ends(self) -> np.ndarray:
+        """End time of each segment."""
+        return np.cumsum(self.durations)
+
+    def rate_at(self, time) -> np.ndarray:
+        """The rate in force at ``time``."""
+        index = np.searchsorted(self.ends(), np.asarray(time, dtype=float), side="right")
+        rates = np.array([f.rate for f in self.segments] + [self.segments[-1].rate])
+        return rates[np.minimum(index, len(self.segments) - 1)]
+
+    def strain(self, time) -> np.ndarray:
+        """Accumulated strain since ``t = 0``."""
+        t = np.asarray(time, dtype=float)
+        starts = np.concatenate([[0.0], self.ends()[:-1]])
+        total = np.zeros_like(t)
+        for flow, start, duration in zip(self.segments, starts, self.durations, strict=True):
+            total = total + flow.rate * np.clip(t - start, 0.0, duration)
+        return total
+
+    def to_dict(self) -> dict:
+        return {"kind": "history", "shape": [list(r) for r in self.shape],
+                "rates": [f.rate for f in self.segments], "durations": list(self.durations)}

@@ -12,11 +12,11 @@ from __future__ import annotations
 import numpy as np
 
 from .codegen import compiled_system, parameter_vector
-from .flow import Flow
+from .flow import Flow, FlowHistory
 from .response import Response
 from .solvers import DEFAULT, Event, SolverError
 
-__all__ = ["integrate", "initial_state", "system_for"]
+__all__ = ["integrate", "integrate_history", "initial_state", "system_for"]
 
 _COMPONENTS = {"xx": (0, 0), "xy": (0, 1), "yy": (1, 1)}
 
@@ -145,3 +145,29 @@ def integrate(model, flow: Flow, times, *, solver=None, initial=None, events=Non
     return Response(stress=stress, fields=_to_fields(model, system, sol.y, params, flow.rate),
                     parameters=params, model=type(model).__name__, flow=flow.to_dict(),
                     info=info, time=times, strain=flow.strain(times))
+
+
+def integrate_history(model, history: FlowHistory, times, *, solver=None,
+                      initial=None) -> Response:
+    """Integrate ``model`` through the segments of a :class:`~rheoframe.flow.FlowHistory`,
+    each from the state the previous one left; outputs at ``times`` (from ``t = 0``)."""
+    times = _check_times(times)
+    state, start, parts, stats = initial, 0.0, [], []
+    for flow, end in zip(history.segments, history.ends(), strict=True):
+        last = end >= times[-1]
+        inside = times[(times >= start) & ((times < end) | last)]
+        grid = np.unique(np.concatenate([[start], inside, [min(end, times[-1])]]))
+        r = integrate(model, flow, grid, solver=solver, initial=state)
+        keep = np.isin(grid, inside)
+        parts.append((r.stress[keep], {k: v[keep] for k, v in r.fields.items()}))
+        stats.append(r.info["stats"])
+        state = {k: v[-1] for k, v in r.fields.items()}
+        start = end
+        if last:
+            break
+    stress = np.concatenate([p[0] for p in parts])
+    fields = {k: np.concatenate([p[1][k] for p in parts]) for k in parts[0][1]}
+    return Response(stress=stress, fields=fields, parameters=model.parameters,
+                    model=type(model).__name__, flow=history.to_dict(),
+                    info={"stats": stats, "segments": len(stats)}, time=times,
+                    strain=history.strain(times))

@@ -9,6 +9,7 @@ Protocols never look further inside a material than this.
 
 from __future__ import annotations
 
+import inspect
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 
@@ -17,7 +18,7 @@ import numpy as np
 from .flow import Flow
 from .response import Response
 
-__all__ = ["Material", "SteadyState"]
+__all__ = ["Material", "SteadyState", "restartable"]
 
 
 @dataclass(frozen=True)
@@ -64,3 +65,13 @@ class Material(ABC):
     @abstractmethod
     def parameters(self) -> dict[str, float]:
         """The parameters that define the material, by name."""
+
+
+def restartable(material) -> bool:
+    """Whether ``material.respond`` can start from a given state (``initial=...``).
+
+    Continuum models can; simulations (the vertex model) start from their own rest state, so
+    protocols give them one piecewise flow (:class:`~rheoframe.flow.FlowHistory`) instead of
+    chained phases.
+    """
+    return "initial" in inspect.signature(material.respond).parameters

@@ -27,7 +27,7 @@ import numpy as np
 
 from .codegen import parameter_vector
 from .fields import Parameter, Scalar, SymmetricTensor
-from .flow import Flow
+from .flow import Flow, FlowHistory
 from .material import Material, SteadyState
 from .response import Response
 
@@ -144,8 +144,8 @@ class ConstitutiveModel(Material):
 
         Parameters
         ----------
-        flow : Flow
-            Imposed flow at constant rate ``flow.rate > 0``.
+        flow : Flow or FlowHistory
+            Imposed flow: constant or harmonic rate, or piecewise-constant segments.
         times : ndarray, shape (n,)
             Increasing output times, ``times[0] >= 0``.
         solver : Solver, optional
@@ -160,8 +160,12 @@ class ConstitutiveModel(Material):
             Stop integrating at the event (later outputs are nan): skips work a run that
             only wants the event does not need.
         """
-        from .integrate import integrate
+        from .integrate import integrate, integrate_history
 
+        if isinstance(flow, FlowHistory):
+            if events:
+                raise ValueError("events are not supported over a FlowHistory")
+            return integrate_history(self, flow, times, solver=solver, initial=initial)
         return integrate(self, flow, times, solver=solver, initial=initial, events=events,
                          stop_at_event=stop_at_event)
 

@@ -178,8 +178,11 @@ def test_any_material_with_a_ramp():
     m = Maxwell()
     with pytest.raises(TypeError, match="finite ramp"):
         rf.protocols.StepStrain(0.5, 1.0).run(Wrapped(m))
+    # a material that cannot restart from a state gets one FlowHistory instead of chained
+    # phases: the same integration up to round-off
     step = rf.protocols.StepStrain(0.5, 1.0, n=11, ramp_time=1e-3)
-    np.testing.assert_array_equal(step.run(Wrapped(m)).stress, step.run(m).stress)
+    np.testing.assert_allclose(step.run(Wrapped(m)).stress, step.run(m).stress, rtol=1e-13,
+                               atol=1e-16)
 
 
 def test_solver_failure_names_the_protocol():

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rheoframe.flow import Flow
+from rheoframe.flow import Flow, FlowHistory
 from rheoframe.material import Material, SteadyState
 from rheoframe.response import Response
 
@@ -124,9 +124,10 @@ class VertexModel(Material):
 
         Parameters
         ----------
-        flow : Flow
-            Simple shear, at a constant rate or oscillatory (``gd(t) = rate cos(w t)``);
-            other velocity-gradient patterns raise ``ValueError``.
+        flow : Flow or FlowHistory
+            Simple shear, at a constant rate, oscillatory (``gd(t) = rate cos(w t)``) or
+            piecewise constant (a :class:`~rheoframe.flow.FlowHistory`, e.g. a strain ramp
+            then rest); other velocity-gradient patterns raise ``ValueError``.
         times : ndarray, shape (n,)
             Increasing output times ``>= 0``.
         progress : bool
@@ -155,11 +156,16 @@ class VertexModel(Material):
         tissue, relax = self.rest_state()
         system = System(tissue, self.physics)
         header = {"model": "VertexModel", "parameters": self.parameters, "flow": flow.to_dict()}
+        schedule = ()
+        if isinstance(flow, FlowHistory):
+            schedule = tuple((float(end), f.rate)
+                             for end, f in zip(flow.ends(), flow.segments, strict=True))
         records, info = run_shear(
             system,
-            flow.rate,
+            flow.segments[0].rate if schedule else flow.rate,
             times,
             header,
+            schedule=schedule,
             progress=progress,
             checkpoint=checkpoint,
             checkpoint_interval=checkpoint_interval,

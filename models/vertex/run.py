@@ -67,6 +67,7 @@ def run_shear(
     header: dict,
     *,
     frequency: float = 0.0,
+    schedule: tuple = (),
     progress: bool = False,
     checkpoint: str | Path | None = None,
     checkpoint_interval: float = 60.0,
@@ -89,6 +90,9 @@ def run_shear(
         carry the same header (apart from output times, of which it may hold a prefix).
     frequency : float
         Angular frequency of a harmonic rate ``rate cos(frequency t)``; 0 for constant.
+    schedule : tuple of (end time, rate)
+        Piecewise-constant rate history (overrides ``rate``): each rate holds until its end
+        time, the last one thereafter.
     progress : bool
         Show a ``tqdm`` bar (time reached, strain, steps/s).
     checkpoint : path, optional
@@ -150,8 +154,14 @@ def run_shear(
             while time < times[index]:
                 t0, s0 = time, steps
                 wall0 = _clock.perf_counter()
+                target, now_rate = times[index], rate
+                for end, segment_rate in schedule:      # the segment in force at ``time``
+                    now_rate = segment_rate
+                    if time < end:
+                        target = min(target, end)
+                        break
                 time, done, n_t1 = advance(
-                    system, time, times[index], rate, chunk_steps, frequency
+                    system, time, target, now_rate, chunk_steps, frequency
                 )
                 steps += done
                 t1_count += n_t1
