@@ -5,11 +5,12 @@ A protocol never looks inside a model; it needs only the material interface of
 """
 
 from .cessation import Cessation
+from .creep import Creep
 from .extension import ExtensionalFlowCurve, PlanarExtension
 from .flow_curve import FlowCurve
 from .oscillatory import AmplitudeSweep, FrequencySweep, Oscillatory
 from .startup import Startup
 from .step_strain import StepStrain
 
-__all__ = ["Startup", "FlowCurve", "StepStrain", "Cessation", "PlanarExtension",
+__all__ = ["Creep", "Startup", "FlowCurve", "StepStrain", "Cessation", "PlanarExtension",
            "ExtensionalFlowCurve", "Oscillatory", "FrequencySweep", "AmplitudeSweep"]

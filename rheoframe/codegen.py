@@ -22,7 +22,7 @@ import numpy as np
 
 __all__ = ["CompiledSystem", "compiled_system", "cache_dir"]
 
-_FRAMEWORK_FILES = ("derive.py", "codegen.py", "tensor.py", "fields.py",
+_FRAMEWORK_FILES = ("derive.py", "unknowns.py", "codegen.py", "tensor.py", "fields.py",
                     "solvers/signatures.py", "solvers/rosenbrock.py")
 _MEMO: dict[tuple, CompiledSystem] = {}
 
@@ -150,22 +150,34 @@ def compiled_system(model_cls, flow, clock: str = "strain", zero: frozenset = fr
     if not path.exists():
         from .derive import derive
 
-        source = generate_source(derive(model_cls, flow.shape, clock, frozenset(zero),
-                                        flow_kind=flow.name, waveform=waveform))
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-        with os.fdopen(fd, "w") as fh:
-            fh.write(source)
-        os.replace(tmp, path)
-    name = f"rheoframe_generated_{path.stem}"
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
+        write_atomic(path, generate_source(derive(model_cls, flow.shape, clock, frozenset(zero),
+                                                  flow_kind=flow.name, waveform=waveform)))
+    module = load_module(path)
     system = CompiledSystem(key, model_cls.__name__, flow.name, clock,
                             tuple(module.VARIABLES), tuple(module.PRUNED),
                             tuple(module.PARAMETERS), module)
     _MEMO[memo_key] = system
     return system
+
+
+def write_atomic(path: Path, source: str) -> None:
+    """Write ``source`` to ``path`` atomically (concurrent processes see all or nothing)."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    with os.fdopen(fd, "w") as fh:
+        fh.write(source)
+    os.replace(tmp, path)
+
+
+def load_module(path: Path) -> ModuleType:
+    """Import a generated module from the cache."""
+    name = f"rheoframe_generated_{path.stem}"
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
 
 
 def _function(name: str, signature: str, args: tuple, system, outputs) -> str:

@@ -22,34 +22,14 @@ import sympy as sp
 
 from .fields import Scalar, SymmetricTensor
 from .tensor import convective_terms
+from .unknowns import COMPONENTS, Variable
 
 __all__ = ["Variable", "System", "derive", "COMPONENTS"]
 
-COMPONENTS = {"xx": (0, 0), "xy": (0, 1), "yy": (1, 1)}
 RATE = sp.Symbol("rate", positive=True)          # strain clock: a positive constant rate
 SIGNED_RATE = sp.Symbol("rate", real=True)       # time clock, constant rate of either sign
 TIME = sp.Symbol("time", real=True)              # time clock, harmonic rate: time is a state
 WAVEFORMS = ("constant", "harmonic")
-
-
-@dataclass(frozen=True)
-class Variable:
-    """One integrated (or pruned) scalar unknown.
-
-    ``field value = reference + rate**rate_power * y`` for scalars; tensor components are
-    integrated as they are.  ``field == "time"`` is the clock itself, a state of
-    non-autonomous (harmonic) systems.
-    """
-
-    field: str
-    component: str | None = None
-    reference: str | None = None
-    rate_power: int = 0
-    nonnegative: bool = False
-
-    @property
-    def label(self) -> str:
-        return self.field if self.component is None else f"{self.field}_{self.component}"
 
 
 @dataclass(frozen=True)

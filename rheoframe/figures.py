@@ -113,6 +113,7 @@ def protocol_data() -> list[Panel]:
     from .protocols import (
         AmplitudeSweep,
         Cessation,
+        Creep,
         ExtensionalFlowCurve,
         Oscillatory,
         PlanarExtension,
@@ -121,6 +122,16 @@ def protocol_data() -> list[Panel]:
     from .protocols.extension import extensional_viscosity
 
     panels = []
+    # creep below and above the yield stress
+    cols = {}
+    for p0 in PROTOCOL_P0:
+        model = TissueModel(p0=p0)
+        for fraction in (0.5, 0.9, 1.1, 2.0):
+            creep = Creep(fraction * model.yield_stress, 1e4, n=121, decades=8)
+            cols.setdefault("time", creep.times()[1:])
+            cols[f"p0={p0:.2f} S0={fraction:g} Sigma_Y"] = creep.rate(creep.run(model))[1:]
+    panels.append(Panel("creep_rate", "Creep: shear rate at S0 = (0.5..2) Sigma_Y", cols,
+                        "time", "shear rate", logx=True, logy=True))
     # planar extension: steady eta_P, Trouton ratio (critical rate e_c = (beta - 1)/tau0 = 1)
     rates = np.geomspace(1e-6, 0.99, 71)
     ext = [ExtensionalFlowCurve(rates).run(TissueModel(p0=p0)) for p0 in PROTOCOL_P0]
@@ -180,18 +191,21 @@ def _plot(panel: Panel, path: Path) -> None:
 
     x_name, *names = panel.columns
     x = panel.columns[x_name]
-    fig, ax = plt.subplots(figsize=(4.5, 3.4), layout="constrained")
+    fig, ax = plt.subplots(figsize=(4.5, 3.4))
+    fig.subplots_adjust(left=0.16, right=0.97, bottom=0.14, top=0.91)
     colors = plt.cm.viridis(np.linspace(0, 0.95, max(len(names), 1)))
     for color, name in zip(colors, names, strict=True):
         style = (panel.style or {}).get(name, "-")
         ax.plot(x, panel.columns[name], style, color=color, lw=1.2, label=name)
-    ax.set(xlabel=panel.xlabel, ylabel=panel.ylabel, title=panel.title)
+    ax.set_xlabel(panel.xlabel)
+    ax.set_ylabel(panel.ylabel)
+    ax.set_title(panel.title, fontsize=9)
     if panel.logx:
         ax.set_xscale("log")
     if panel.logy:
         ax.set_yscale("log")
-    ax.legend(fontsize=6, ncol=2, frameon=False)
-    fig.savefig(path, dpi=110)
+    ax.legend(fontsize=6, ncol=2, frameon=False, loc="upper right")   # "best" costs seconds
+    fig.savefig(path, dpi=100)
     plt.close(fig)
 
 

@@ -40,3 +40,18 @@ def test_cli_writes_every_panel(tmp_path, capsys):
         assert data.shape[1] == len(header) and header[0] in ("strain", "rate", "p0",
                                                               "amplitude", "time")
         assert np.all(np.isfinite(data))
+
+
+@pytest.mark.slow
+def test_a_warm_figures_process_does_no_sympy_work(tmp_path):
+    import subprocess
+    import sys
+
+    code = ("import sys\nfrom rheoframe.cli import main\n"
+            f"main(['figures', '--out', {str(tmp_path / 'out')!r}, '--n', '101'])\n"
+            "print('sympy' in sys.modules)\n")
+    env = {"RHEOFRAME_CACHE_DIR": str(tmp_path / "cache"), "PATH": "/usr/bin:/bin",
+           "MPLBACKEND": "Agg"}
+    runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           env=env, check=True).stdout.split()[-1] for _ in range(2)]
+    assert runs == ["True", "False"]
