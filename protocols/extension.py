@@ -14,13 +14,16 @@ Newtonian liquid.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
 from rheoframe.flow import Flow
 from rheoframe.response import FlowCurveResponse, Response
 from rheoframe.solvers import SolverError
+
+from .flow_curve import FlowCurve
 
 __all__ = ["PlanarExtension", "ExtensionalFlowCurve", "extensional_viscosity"]
 
@@ -142,7 +145,7 @@ class PlanarExtension:
 
 
 @dataclass(frozen=True)
-class ExtensionalFlowCurve:
+class ExtensionalFlowCurve(FlowCurve):
     """Steady planar extension at each of ``rates``: ``N(e)`` and ``eta_P(e)``.
 
     Uses the material's vectorised ``steady_states("planar_extension", rates)`` when it has
@@ -158,16 +161,10 @@ class ExtensionalFlowCurve:
         Passed to the material (e.g. ``method="integrate"``).
     """
 
-    rates: np.ndarray
-    options: dict = field(default_factory=dict)
+    kind: ClassVar[str] = KIND
 
-    def __post_init__(self) -> None:
-        rates = np.atleast_1d(np.asarray(self.rates, dtype=float))
-        if rates.ndim != 1 or rates.size == 0:
-            raise ValueError("rates must be a non-empty 1-D array")
-        if not np.all(np.isfinite(rates) & (rates > 0)):
-            raise ValueError("rates must be finite and > 0")
-        object.__setattr__(self, "rates", rates)
+    def _describe(self) -> dict:
+        return {**super()._describe(), "viscosity": VISCOSITY}
 
     def run(self, material) -> FlowCurveResponse:
         """Steady states of ``material``; one row per rate.
@@ -178,17 +175,4 @@ class ExtensionalFlowCurve:
             ``normal_stress_difference`` is ``N(e)``; :func:`extensional_viscosity` gives
             ``eta_P(e)``.
         """
-        if hasattr(material, "steady_states"):
-            stress, fields, info = material.steady_states(KIND, self.rates, **self.options)
-        else:
-            states = [material.steady_state(Flow.of_kind(KIND, r), **self.options)
-                      for r in self.rates]
-            stress = np.stack([s.stress for s in states])
-            fields = {k: np.stack([s.fields[k] for s in states]) for k in states[0].fields}
-            info = {"method": states[0].method,
-                    "stress_error": np.stack([s.stress_error for s in states]).tolist()}
-        info["protocol"] = {"name": "ExtensionalFlowCurve", "n": int(self.rates.size),
-                            "viscosity": VISCOSITY}
-        return FlowCurveResponse(stress=stress, fields=fields, parameters=material.parameters,
-                                 model=type(material).__name__,
-                                 flow={"kind": KIND, "rate": None}, info=info, rate=self.rates)
+        return super().run(material)

@@ -1,8 +1,9 @@
-"""Steady simple shear as a function of rate: the flow curve."""
+"""Steady states as a function of rate: the flow curve (simple shear by default)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
@@ -31,6 +32,9 @@ class FlowCurve:
     rates: np.ndarray
     options: dict = field(default_factory=dict)
 
+    #: The flow pattern whose steady states are computed.
+    kind: ClassVar[str] = "simple_shear"
+
     def __post_init__(self) -> None:
         rates = np.atleast_1d(np.asarray(self.rates, dtype=float))
         if rates.ndim != 1 or rates.size == 0:
@@ -39,9 +43,12 @@ class FlowCurve:
             raise ValueError("rates must be finite and > 0")
         object.__setattr__(self, "rates", rates)
 
+    def _describe(self) -> dict:
+        return {"name": type(self).__name__, "n": int(self.rates.size)}
+
     def run(self, material) -> FlowCurveResponse:
         """Steady states of ``material``; one row per rate."""
-        kind = "simple_shear"
+        kind = self.kind
         if hasattr(material, "steady_states"):
             stress, fields, info = material.steady_states(kind, self.rates, **self.options)
         else:
@@ -51,7 +58,7 @@ class FlowCurve:
             fields = {k: np.stack([s.fields[k] for s in states]) for k in states[0].fields}
             info = {"method": states[0].method,
                     "stress_error": np.stack([s.stress_error for s in states]).tolist()}
-        info["protocol"] = {"name": "FlowCurve", "n": int(self.rates.size)}
+        info["protocol"] = self._describe()
         return FlowCurveResponse(stress=stress, fields=fields, parameters=material.parameters,
                                  model=type(material).__name__,
                                  flow={"kind": kind, "rate": None}, info=info, rate=self.rates)
