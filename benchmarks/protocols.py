@@ -5,7 +5,8 @@ For each protocol and each of p0 = 3.70 (solid) and 4.00 (liquid):
 * a reference with ``rf.Scipy("Radau", rtol=1e-12, atol=1e-20)``;
 * the default (compiled RODAS5) and Radau over a tolerance sweep; error = max pointwise
   relative error of the protocol's main output where the reference exceeds 1e-8 in
-  magnitude (the shear stress; ``N1`` in extension);
+  magnitude (the shear stress; ``N1`` in extension), except for the oscillation, whose
+  stress changes sign: there the error is relative to the stress amplitude;
 * median wall time after warm-up; the speed-up is Radau's cheapest run with an error no
   larger than the default's.
 
@@ -33,8 +34,8 @@ def _cases():
     cases = [
         ("Startup gd=1e-3", lambda m, s: P.Startup(1e-3, 10.0, 2001).run(m, solver=s)
          .shear_stress),
-        ("Oscillatory g0=1 w=1", lambda m, s: P.Oscillatory(1.0, 1.0).run(m, solver=s)
-         .response.shear_stress),
+        ("Oscillatory g0=1 w=1", lambda m, s: _Amplitude(P.Oscillatory(1.0, 1.0).run(
+            m, solver=s).response.shear_stress)),
     ]
     if hasattr(P, "StepStrain"):
         cases.append(("StepStrain g0=0.5", lambda m, s: P.StepStrain(0.5, 10.0).run(
@@ -48,6 +49,13 @@ def _cases():
     return cases
 
 
+class _Amplitude(np.ndarray):
+    """A signal whose error is measured relative to its amplitude (it changes sign)."""
+
+    def __new__(cls, values):
+        return np.asarray(values).view(cls)
+
+
 def _median_time(fn, budget: float = 0.5, max_repeats: int = 200) -> float:
     fn()
     times, start = [], time.perf_counter()
@@ -59,6 +67,8 @@ def _median_time(fn, budget: float = 0.5, max_repeats: int = 200) -> float:
 
 
 def _error(x, ref) -> float:
+    if isinstance(ref, _Amplitude):
+        return float(np.max(np.abs(x - ref)) / np.max(np.abs(ref)))
     mask = np.abs(ref) > 1e-8
     return float(np.max(np.abs(x - ref)[mask] / np.abs(ref[mask])))
 
