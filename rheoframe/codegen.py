@@ -75,8 +75,13 @@ class CompiledSystem:
             return getattr(self.module, name)
         raise AttributeError(name)
 
-    def labels(self) -> list[str]:
+    @cached_property
+    def _labels(self) -> list[str]:
         return [_label(v) for v in self.variables]
+
+    def labels(self) -> list[str]:
+        """Labels of the unknowns, e.g. ``["perimeter", "orientation_xy"]``."""
+        return list(self._labels)
 
     @cached_property
     def lower_bounds(self) -> np.ndarray:

@@ -69,12 +69,18 @@ def clock_for(flow: Flow) -> str:
 
 def system_for(model, flow: Flow, state: dict, clock: str | None = None):
     """The compiled system for ``model`` under ``flow`` from ``state`` (prunes zeros)."""
-    zero = frozenset(
-        f"{name}_{comp}" for name, spec in type(model)._field_specs.items() if spec.rank == 2
-        for comp, (i, j) in _COMPONENTS.items() if state[name][i, j] == 0.0)
     clock = clock or clock_for(flow)
     waveform = "constant" if flow.frequency is None else "harmonic"
-    return compiled_system(type(model), flow, clock, zero, waveform)
+    rest = state is model.__dict__.get("_rest_state")
+    memo = model.__dict__.setdefault("_systems", {}) if rest else {}
+    key = (flow.shape, clock, waveform)
+    if key not in memo:
+        zero = frozenset(
+            f"{name}_{comp}" for name, spec in type(model)._field_specs.items()
+            if spec.rank == 2 for comp, (i, j) in _COMPONENTS.items()
+            if state[name][i, j] == 0.0)
+        memo[key] = compiled_system(type(model), flow, clock, zero, waveform)
+    return memo[key]
 
 
 def _to_unknowns(system, state: dict, parameters: dict, rate: float,
@@ -102,12 +108,14 @@ def _to_fields(model, system, Y: np.ndarray, parameters: dict, rate: float) -> d
         if v["field"] == "time":
             continue
         if v["component"] is not None:
-            i, j = _COMPONENTS[v["component"]]
-            fields[v["field"]][:, i, j] = Y[:, k]
-            fields[v["field"]][:, j, i] = Y[:, k]
+            fields[v["field"]][:, _COMPONENTS[v["component"]][0],
+                               _COMPONENTS[v["component"]][1]] = Y[:, k]
         else:
             ref = parameters[v["reference"]] if v["reference"] else 0.0
             fields[v["field"]] = ref + rate ** v["rate_power"] * Y[:, k]
+    for name, spec in type(model)._field_specs.items():
+        if spec.rank == 2:
+            fields[name][:, 1, 0] = fields[name][:, 0, 1]
     return fields
 
 

@@ -50,6 +50,7 @@ class Solution:
 
 
 def _atol_vector(atol, labels) -> np.ndarray:
+    """Per-unknown absolute tolerances from a float or a ``{label: value}`` mapping."""
     if isinstance(atol, dict):
         unknown = set(atol) - set(labels)
         if unknown:
@@ -111,7 +112,7 @@ class Rosenbrock:
         stats = np.zeros(4, dtype=np.int64)
         result = np.zeros(2)
         status = system.rosenbrock(tab.gamma, float(tab.order), tab.A, tab.C, tab.H, y0, c, s_out,
-                                 self.rtol, _atol_vector(self.atol, system.labels()),
+                                 self.rtol, _atol_vector(self.atol, system._labels),
                                  system.lower_bounds,
                                  self.first_step or 0.0, float(self.max_step), self.max_steps,
                                  0 if event is None else 1 + event.terminal,
