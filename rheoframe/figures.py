@@ -126,11 +126,11 @@ def protocol_data() -> list[Panel]:
     cols = {}
     for p0 in PROTOCOL_P0:
         model = TissueModel(p0=p0)
-        for fraction in (0.5, 0.9, 1.1, 2.0):
-            creep = Creep(fraction * model.yield_stress, 1e4, n=121, decades=8)
+        for fraction in (0.5, 1.1, 2.0):
+            creep = Creep(fraction * model.yield_stress, 1e3, n=101, decades=7)
             cols.setdefault("time", creep.times()[1:])
             cols[f"p0={p0:.2f} S0={fraction:g} Sigma_Y"] = creep.rate(creep.run(model))[1:]
-    panels.append(Panel("creep_rate", "Creep: shear rate at S0 = (0.5..2) Sigma_Y", cols,
+    panels.append(Panel("creep_rate", "Creep: shear rate at S0 = (0.5, 1.1, 2) Sigma_Y", cols,
                         "time", "shear rate", logx=True, logy=True))
     # planar extension: steady eta_P, Trouton ratio (critical rate e_c = (beta - 1)/tau0 = 1)
     rates = np.geomspace(1e-6, 0.99, 71)
@@ -171,7 +171,7 @@ def protocol_data() -> list[Panel]:
     cols.update({f"p0={m.p0:.2f}": r.shear_stress for m, r in zip(models, loops, strict=True)})
     panels.append(Panel("oscillatory_lissajous", "LAOS: g0 = 1, w = 1 (last period)", cols,
                         "strain", "shear stress"))
-    amplitudes = np.logspace(-2, 0.5, 16)
+    amplitudes = np.logspace(-2, 0.5, 12)
     sweeps = [AmplitudeSweep(amplitudes, frequency=1.0).run(m) for m in models]
     cols = {"amplitude": amplitudes}
     for m, sw in zip(models, sweeps, strict=True):
@@ -200,10 +200,14 @@ def _plot(panel: Panel, path: Path) -> None:
     ax.set_xlabel(panel.xlabel)
     ax.set_ylabel(panel.ylabel)
     ax.set_title(panel.title, fontsize=9)
+    from matplotlib.ticker import NullLocator
+
     if panel.logx:
         ax.set_xscale("log")
+        ax.xaxis.set_minor_locator(NullLocator())      # minor log ticks cost ~0.1 s a panel
     if panel.logy:
         ax.set_yscale("log")
+        ax.yaxis.set_minor_locator(NullLocator())
     ax.legend(fontsize=6, ncol=2, frameon=False, loc="upper right")   # "best" costs seconds
     fig.savefig(path, dpi=100)
     plt.close(fig)
