@@ -193,7 +193,7 @@ def _function(name: str, signature: str, args: tuple, system, outputs) -> str:
     printer = PythonCodePrinter({"fully_qualified_modules": True, "standard": "python3"})
     exprs = [e for _, e in outputs]
     replacements, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("t"), optimizations="basic")
-    lines = [f"@njit({signature}, cache=True, fastmath=False)", f"def {name}{args}:"]
+    lines = [f"@njit({signature}, cache=True, inline=\"always\")", f"def {name}{args}:"]
     lines += [f"    {s} = y[{i}]" for i, s in enumerate(system.y)]
     lines += [f"    {s} = c[{i}]" for i, s in enumerate(system.c)]
     lines += [f"    {s} = {printer.doprint(e)}" for s, e in replacements]

@@ -32,7 +32,7 @@ from scipy.optimize import brentq
 
 from .codegen import parameter_vector
 from .flow import Flow
-from .integrate import _check_times, _to_fields, _to_unknowns, system_for
+from .integrate import check_times, system_for, to_fields, to_unknowns
 from .model import ConstitutiveModel
 from .response import Response
 from .solvers import SolverError
@@ -87,7 +87,7 @@ def step_for_stress(model: ConstitutiveModel, stress: float, *,
         state = instantaneous_step(model, g0)
         system = system_for(model, flow, state, clock="time")
         c = parameter_vector(system, params, flow)
-        return system.shear_stress(_to_unknowns(system, state, params, 1.0), c) - stress
+        return system.shear_stress(to_unknowns(system, state, params, 1.0), c) - stress
 
     lo, hi = 0.0, 1e-6
     while excess(hi) < 0:
@@ -290,7 +290,7 @@ def creep(model: ConstitutiveModel, stress: float, times, *, rtol: float = 1e-10
     """
     if not (np.isfinite(stress) and stress > 0):
         raise ValueError(f"stress = {stress!r} must be a finite number > 0")
-    times = _check_times(times)
+    times = check_times(times)
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     if times.size < 2 or times[0] != 0:
@@ -305,7 +305,7 @@ def creep(model: ConstitutiveModel, stress: float, times, *, rtol: float = 1e-10
     system = system_for(model, flow, state, clock="time")
     reduced = _Reduced(system, parameter_vector(system, params, flow), stress,
                        BAUMGARTE / times[-1], max_rate, who)
-    y0 = np.append(_to_unknowns(system, state, params, 1.0), g0)
+    y0 = np.append(to_unknowns(system, state, params, 1.0), g0)
     m = system.size
     size = np.abs(y0)
     atol = 1e-3 * rtol * np.where(size > 0, size, size.max())
@@ -327,7 +327,7 @@ def creep(model: ConstitutiveModel, stress: float, times, *, rtol: float = 1e-10
             "stats": {"rhs_evaluations": int(sol.nfev), "jacobian_evaluations": int(sol.njev),
                       "lu_decompositions": int(sol.nlu)},
             "clock": "time", "variables": system.labels() + ["strain"]}
-    return Response(stress=out, fields=_to_fields(model, system, Y, params, 1.0),
+    return Response(stress=out, fields=to_fields(model, system, Y, params, 1.0),
                     parameters=params, model=type(model).__name__,
                     flow={"kind": "simple_shear", "rate": None, "control": "stress",
                           "stress": stress, "shape": [list(r) for r in flow.shape],

@@ -15,13 +15,15 @@ from .codegen import compiled_system, parameter_vector
 from .flow import Flow, FlowHistory
 from .response import Response
 from .solvers import DEFAULT, Event, SolverError
+from .unknowns import COMPONENTS as _COMPONENTS
 
-__all__ = ["integrate", "integrate_history", "initial_state", "system_for"]
+__all__ = ["integrate", "integrate_history", "initial_state", "system_for", "check_times",
+           "to_unknowns", "to_fields"]
 
-_COMPONENTS = {"xx": (0, 0), "xy": (0, 1), "yy": (1, 1)}
 
-
-def _check_times(times) -> np.ndarray:
+def check_times(times) -> np.ndarray:
+    """``times`` as a contiguous float array; ``ValueError`` unless 1-D, finite, ``>= 0`` and
+    strictly increasing."""
     t = np.ascontiguousarray(times, dtype=float)
     if t.ndim != 1 or t.size < 1:
         raise ValueError(f"times must be a non-empty 1-D array, got shape {t.shape}")
@@ -83,8 +85,9 @@ def system_for(model, flow: Flow, state: dict, clock: str | None = None):
     return memo[key]
 
 
-def _to_unknowns(system, state: dict, parameters: dict, rate: float,
-                 time: float = 0.0) -> np.ndarray:
+def to_unknowns(system, state: dict, parameters: dict, rate: float,
+                time: float = 0.0) -> np.ndarray:
+    """The unknowns ``y`` (shape ``(m,)``) of ``system`` for a physical ``state``."""
     y0 = np.empty(system.size)
     for k, v in enumerate(system.variables):
         if v["field"] == "time":
@@ -99,7 +102,8 @@ def _to_unknowns(system, state: dict, parameters: dict, rate: float,
     return y0
 
 
-def _to_fields(model, system, Y: np.ndarray, parameters: dict, rate: float) -> dict:
+def to_fields(model, system, Y: np.ndarray, parameters: dict, rate: float) -> dict:
+    """Named fields (scalars ``(n,)``, tensors ``(n, 2, 2)``) from unknowns ``Y`` ``(n, m)``."""
     n = Y.shape[0]
     fields = {}
     for name, spec in type(model)._field_specs.items():
@@ -122,7 +126,7 @@ def _to_fields(model, system, Y: np.ndarray, parameters: dict, rate: float) -> d
 def integrate(model, flow: Flow, times, *, solver=None, initial=None, events=None,
               stop_at_event: bool = False) -> Response:
     """Integrate ``model`` under ``flow`` (see :meth:`ConstitutiveModel.respond`)."""
-    times = _check_times(times)
+    times = check_times(times)
     solver = DEFAULT if solver is None else solver
     event = None
     if events:
@@ -134,7 +138,7 @@ def integrate(model, flow: Flow, times, *, solver=None, initial=None, events=Non
     system = system_for(model, flow, state)
     params = model.parameters
     c = parameter_vector(system, params, flow)
-    y0 = _to_unknowns(system, state, params, flow.rate, times[0])
+    y0 = to_unknowns(system, state, params, flow.rate, times[0])
     clock = times * flow.rate if system.clock == "strain" else times
     try:
         sol = solver.solve(system, y0, c, clock, event)
@@ -150,7 +154,7 @@ def integrate(model, flow: Flow, times, *, solver=None, initial=None, events=Non
         info["events"] = {"shear_stress": {"level": event.level, "time": float(at),
                                            "strain": float(flow.strain(at)),
                                            "terminal": event.terminal}}
-    return Response(stress=stress, fields=_to_fields(model, system, sol.y, params, flow.rate),
+    return Response(stress=stress, fields=to_fields(model, system, sol.y, params, flow.rate),
                     parameters=params, model=type(model).__name__, flow=flow.to_dict(),
                     info=info, time=times, strain=flow.strain(times))
 
@@ -159,7 +163,7 @@ def integrate_history(model, history: FlowHistory, times, *, solver=None,
                       initial=None) -> Response:
     """Integrate ``model`` through the segments of a :class:`~rheoframe.flow.FlowHistory`,
     each from the state the previous one left; outputs at ``times`` (from ``t = 0``)."""
-    times = _check_times(times)
+    times = check_times(times)
     state, start, parts, stats = initial, 0.0, [], []
     for flow, end in zip(history.segments, history.ends(), strict=True):
         last = end >= times[-1]

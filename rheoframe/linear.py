@@ -15,7 +15,7 @@ import numpy as np
 
 from .codegen import compiled_system, parameter_vector
 from .flow import Flow
-from .integrate import _to_unknowns, initial_state
+from .integrate import initial_state, to_unknowns
 
 __all__ = ["linear_moduli"]
 
@@ -41,7 +41,7 @@ def linear_moduli(model, frequencies) -> tuple[np.ndarray, np.ndarray]:
     state = initial_state(model, None)
     system = compiled_system(type(model), flow, "time", frozenset())
     params = model.parameters
-    y0 = _to_unknowns(system, state, params, 0.0)
+    y0 = to_unknowns(system, state, params, 0.0)
     m = system.size
     A = np.empty((m, m))
     system.jacobian(y0, parameter_vector(system, params, flow), A)

@@ -226,13 +226,13 @@ class ConstitutiveModel(Material):
 
         For simple shear from rest, ``[0, 1]`` is the linear modulus ``G0``.
         """
-        from .integrate import _to_unknowns, initial_state, system_for
+        from .integrate import initial_state, system_for, to_unknowns
 
         st = initial_state(self, state)
         system = system_for(self, flow, st)
         c = parameter_vector(system, self.parameters, flow)
         out = np.empty((2, 2))
-        system.stress_rate(_to_unknowns(system, st, self.parameters, flow.rate), c, out)
+        system.stress_rate(to_unknowns(system, st, self.parameters, flow.rate), c, out)
         return out
 
     def check_initial(self, state: dict) -> None:

@@ -12,7 +12,7 @@ import numpy as np
 
 from .codegen import parameter_vector
 from .flow import Flow
-from .integrate import _to_fields, _to_unknowns, initial_state, system_for
+from .integrate import initial_state, system_for, to_fields, to_unknowns
 from .solvers import DEFAULT, SolverError
 
 __all__ = ["integrate_steady_state"]
@@ -72,7 +72,7 @@ def integrate_steady_state(model, flow: Flow, *, solver=None, window: float = 20
     system = system_for(model, flow, state)
     params = model.parameters
     c = parameter_vector(system, params, flow)
-    y = _to_unknowns(system, state, params, flow.rate)
+    y = to_unknowns(system, state, params, flow.rate)
     start, end = 0.0, window
     while start < max_strain:
         try:
@@ -95,4 +95,4 @@ def steady_fields(model, system, Y: np.ndarray, c: np.ndarray, rate: float):
     Y = np.ascontiguousarray(Y)
     stress = np.empty((Y.shape[0], 2, 2))
     system.stress_history(Y, c, stress)
-    return stress, _to_fields(model, system, Y, model.parameters, rate)
+    return stress, to_fields(model, system, Y, model.parameters, rate)

@@ -110,7 +110,7 @@ RODAS5 = Tableau(
     5,
 )
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _lu(a, piv):
     """In-place LU with partial pivoting of a small dense matrix."""
     m = a.shape[0]
@@ -134,7 +134,7 @@ def _lu(a, piv):
                     a[i, j] -= f * a[k, j]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _solve(lu, piv, b):
     """Solve ``lu x = b`` in place (``b`` becomes ``x``)."""
     m = lu.shape[0]
@@ -154,7 +154,7 @@ def _solve(lu, piv, b):
         b[i] = s / lu[i, i]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _dense(y, ynew, d, theta, out):
     """Continuous extension at ``theta`` in [0, 1] (Horner form)."""
     t1 = 1.0 - theta
