@@ -9,17 +9,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from rheoframe.flow import Flow, FlowHistory
-from rheoframe.material import restartable
 from rheoframe.response import Response
-from rheoframe.solvers import SolverError
+from rheoframe.validation import Real
 
-from .step_strain import check_grid, plain_state, relaxation_times
+from .base import Protocol, check_material
+from .step_strain import GRID_RULES, last_state, plain_state, relaxation_times
 
 __all__ = ["Cessation"]
 
 
 @dataclass(frozen=True)
-class Cessation:
+class Cessation(Protocol):
     """Shear at ``rate`` from rest for ``strain_before`` (or to the steady state), then stop.
 
     Parameters
@@ -61,13 +61,8 @@ class Cessation:
     spacing: str = "log"
     decades: float = 6.0
 
-    def __post_init__(self) -> None:
-        if not (np.isfinite(self.rate) and self.rate > 0):
-            raise ValueError(f"rate = {self.rate!r} must be a finite number > 0")
-        if self.strain_before is not None and not (self.strain_before > 0):
-            raise ValueError(f"strain_before = {self.strain_before!r} must be > 0, inf or "
-                             f"None (steady state)")
-        check_grid(self.duration, self.n, self.spacing, self.decades)
+    rules = {"rate": Real(0.0), "strain_before": Real(0.0, optional=True, allow_inf=True),
+             **GRID_RULES}
 
     @property
     def steady(self) -> bool:
@@ -76,13 +71,14 @@ class Cessation:
 
     def times(self) -> np.ndarray:
         """Output times after the stop, shape ``(n,)``."""
-        return relaxation_times(self.duration, int(self.n), self.spacing, self.decades)
+        return relaxation_times(self.duration, self.n, self.spacing, self.decades)
 
-    def _describe(self) -> dict:
-        return {"name": "Cessation", "rate": self.rate,
-                "strain_before": None if self.steady else self.strain_before,
-                "duration": self.duration, "n": int(self.n), "spacing": self.spacing,
-                "decades": self.decades}
+    def to_dict(self) -> dict:
+        """As :meth:`Protocol.to_dict`, with the steady start (``inf``) as ``None``."""
+        out = super().to_dict()
+        if self.steady:
+            out["strain_before"] = None
+        return out
 
     def _run_history(self, material, **options) -> Response:
         """Shear and relaxation as one piecewise flow, for materials that cannot restart
@@ -93,15 +89,16 @@ class Cessation:
         stop = self.strain_before / self.rate
         history = FlowHistory((Flow.simple_shear(self.rate), Flow.simple_shear(0.0)),
                               (stop, np.inf))
-        response = material.respond(history, np.concatenate([[0.0], stop + self.times()]),
-                                    **options)
+        with self.failures(material):
+            response = material.respond(history, np.concatenate([[0.0], stop + self.times()]),
+                                        **options)
         before = {"rate": self.rate, "strain": self.strain_before, "method": "startup"}
         cut = slice(1, None)
-        return dataclasses.replace(
+        response = dataclasses.replace(
             response, stress=response.stress[cut], time=response.time[cut] - stop,
             strain=np.zeros(self.times().size),
-            fields={k: v[cut] for k, v in response.fields.items()},
-            info={**response.info, "protocol": self._describe(), "before_stop": before})
+            fields={k: v[cut] for k, v in response.fields.items()})
+        return self.finish(response, before_stop=before)
 
     def run(self, material, **options) -> Response:
         """Shear, stop, relax; ``options`` go to ``material.respond`` (e.g. ``solver``).
@@ -112,24 +109,23 @@ class Cessation:
             An integration failed; the message names the protocol and its parameters, the
             flow of the failing phase (rate 0: the relaxation) and the clock reached.
         """
+        check_material(self, material)
         flow = Flow.simple_shear(self.rate)
-        if not restartable(material):
+        if not material.capabilities.restart:
             return self._run_history(material, **options)
-        try:
-            if self.steady:
+        if self.steady:
+            with self.failures(material, "steady state before the stop"):
                 steady = material.steady_state(flow)
-                state, stress, method = dict(steady.fields), steady.stress, steady.method
-            else:
+            state, stress, method = dict(steady.fields), steady.stress, steady.method
+        else:
+            with self.failures(material, "shear before the stop"):
                 startup = material.respond(flow, np.array([0.0, self.strain_before / self.rate]),
                                            **options)
-                state = {name: startup[name][-1] for name in startup.fields}
-                stress, method = startup.stress[-1], "startup"
+            state, stress, method = last_state(startup), startup.stress[-1], "startup"
+        with self.failures(material, "relaxation"):
             response = material.respond(Flow.simple_shear(0.0), self.times(), initial=state,
                                         **options)
-        except SolverError as exc:
-            raise SolverError(f"{self!r}: {exc}") from None
         before = {"rate": self.rate, "strain": None if self.steady else self.strain_before,
                   "method": method, "stress": np.asarray(stress, dtype=float).tolist(),
                   "fields": plain_state(state)}
-        return dataclasses.replace(response, info={**response.info, "protocol": self._describe(),
-                                                   "before_stop": before})
+        return self.finish(response, before_stop=before)

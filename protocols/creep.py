@@ -2,26 +2,29 @@
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
+from rheoframe.flow import ShearStress
+from rheoframe.material import NotSupported
 from rheoframe.response import Response
+from rheoframe.validation import Real
 
-from .step_strain import check_grid, relaxation_times
+from .base import Protocol, check_material
+from .step_strain import GRID_RULES, relaxation_times
 
 __all__ = ["Creep"]
 
 
 @dataclass(frozen=True)
-class Creep:
+class Creep(Protocol):
     """Stress-controlled simple shear, ``Sigma_xy(t) = stress`` for ``t > 0`` from rest.
 
-    The shear rate is the unknown that holds the stress (:func:`rheoframe.creep.creep`): at
+    The material is asked for ``respond(ShearStress(stress), times)``: the shear rate is the
+    unknown that holds the stress (continuum models: :func:`rheoframe.creep.creep`); at
     ``t = 0+`` the material takes the exact instantaneous step strain ``g0`` that raises the
-    stress to ``stress``, then creeps.  Continuum models only (the rate is found from the
-    model's derived equations).
+    stress to ``stress``, then creeps.  Materials with ``capabilities.stress_control`` only.
 
     Parameters
     ----------
@@ -40,10 +43,10 @@ class Creep:
     Notes
     -----
     :meth:`run` returns a :class:`~rheoframe.response.Response` with ``strain`` the total
-    strain ``gamma(t)`` (jump included) and, in ``info``, ``"rate"`` (``gd(t)``, 1/time),
-    ``"compliance"`` (``J(t) = gamma(t) / S0``, 1/stress), ``"step_strain"`` (``g0``),
-    ``"constraint_error"`` (the achieved ``max |Sigma_xy - S0| / S0``) and ``"protocol"``;
-    :meth:`rate` and :meth:`compliance` give them as arrays.
+    strain ``gamma(t)`` (jump included), the output columns ``rate`` (``gd(t)``, 1/time) and
+    ``compliance`` (``J(t) = gamma(t) / S0``, 1/stress), also ``response.rate`` and
+    ``response.compliance``, and in ``info`` ``"step_strain"`` (``g0``),
+    ``"constraint_error"`` (the achieved ``max |Sigma_xy - S0| / S0``) and ``"protocol"``.
 
     Examples
     --------
@@ -60,46 +63,36 @@ class Creep:
     spacing: str = "log"
     decades: float = 6.0
 
-    def __post_init__(self) -> None:
-        if not (np.isfinite(self.stress) and self.stress > 0):
-            raise ValueError(f"stress = {self.stress!r} must be a finite number > 0 (the "
-                             f"response to -S0 is the mirror image)")
-        check_grid(self.duration, self.n, self.spacing, self.decades)
+    rules = {"stress": Real(0.0), **GRID_RULES}
 
     def times(self) -> np.ndarray:
         """Output times, shape ``(n,)``, from the stress jump."""
-        return relaxation_times(self.duration, int(self.n), self.spacing, self.decades)
+        return relaxation_times(self.duration, self.n, self.spacing, self.decades)
 
     def rate(self, response: Response) -> np.ndarray:
         """Shear rate ``gd(t)`` (1/time) of a response of :meth:`run`, shape ``(n,)``."""
-        return np.asarray(response.info["rate"])
+        return response.outputs["rate"]
 
     def compliance(self, response: Response) -> np.ndarray:
         """Creep compliance ``J(t) = gamma(t) / S0`` (1/stress), shape ``(n,)``."""
         return response.strain / self.stress
 
-    def _describe(self) -> dict:
-        return {"name": "Creep", "stress": self.stress, "duration": self.duration,
-                "n": int(self.n), "spacing": self.spacing, "decades": self.decades}
-
     def run(self, material, **options) -> Response:
-        """Creep of ``material``; ``options`` go to :func:`rheoframe.creep.creep`
-        (``rtol``, ``method``, ``max_rate``).
+        """Creep of ``material``; ``options`` go to ``material.respond`` (continuum models:
+        ``rtol``, ``method``, ``max_rate`` of :func:`rheoframe.creep.creep`).
 
         Raises
         ------
         TypeError
-            If ``material`` is not a continuum model.
+            If ``material`` does not declare ``capabilities.stress_control``.
         CreepError
             If the material cannot support the stress at ``t = 0+`` or at a later time, or
             the integration fails; the message names this protocol and the time reached.
         """
-        from rheoframe.creep import creep
-        from rheoframe.model import ConstitutiveModel
-
-        if not isinstance(material, ConstitutiveModel):
-            raise TypeError(f"Creep needs a continuum model (the rate that holds the stress "
-                            f"comes from its equations), got {type(material).__name__}")
-        response = creep(material, self.stress, self.times(), label=repr(self), **options)
-        return dataclasses.replace(response,
-                                   info={**response.info, "protocol": self._describe()})
+        check_material(self, material)
+        if not material.capabilities.stress_control:
+            raise NotSupported(f"{self.describe()}: {type(material).__name__} cannot hold an "
+                               f"imposed stress (capabilities.stress_control is False)")
+        with self.failures(material):
+            response = material.respond(ShearStress(self.stress), self.times(), **options)
+        return self.finish(response, outputs={"compliance": self.compliance(response)})

@@ -22,7 +22,9 @@ import numpy as np
 from rheoframe.flow import Flow
 from rheoframe.response import FlowCurveResponse, Response
 from rheoframe.solvers import SolverError
+from rheoframe.validation import Integer, Real
 
+from .base import Protocol, check_material
 from .flow_curve import FlowCurve
 
 __all__ = ["PlanarExtension", "ExtensionalFlowCurve", "extensional_viscosity"]
@@ -49,11 +51,11 @@ def extensional_viscosity(result: Response | FlowCurveResponse) -> np.ndarray:
         raise ValueError(f"extensional viscosity needs a {KIND} result, got flow "
                          f"{result.flow.get('kind')!r}")
     rate = result.rate if isinstance(result, FlowCurveResponse) else result.flow["rate"]
-    return result.normal_stress_difference / rate
+    return result.first_normal_stress_difference / rate
 
 
 @dataclass(frozen=True)
-class PlanarExtension:
+class PlanarExtension(Protocol):
     """Startup of planar extension at rate ``e`` up to Hencky strain ``e t``, from rest.
 
     Past a model's steady-state divergence (UCM: ``e lambda >= 1/2``; the fluidity and
@@ -82,13 +84,7 @@ class PlanarExtension:
     strain: float
     n: int = 2001
 
-    def __post_init__(self) -> None:
-        if not (np.isfinite(self.rate) and self.rate > 0):
-            raise ValueError(f"rate = {self.rate!r} must be a finite number > 0")
-        if not (np.isfinite(self.strain) and self.strain > 0):
-            raise ValueError(f"strain = {self.strain!r} must be a finite number > 0")
-        if int(self.n) != self.n or self.n < 2:
-            raise ValueError(f"n = {self.n!r} must be an integer >= 2")
+    rules = {"rate": Real(0.0), "strain": Real(0.0), "n": Integer(2)}
 
     @property
     def flow(self) -> Flow:
@@ -104,14 +100,16 @@ class PlanarExtension:
         Returns
         -------
         Response
-            ``normal_stress_difference`` is ``N(t)``; :func:`extensional_viscosity` gives
-            ``eta_P^+(t)``; ``info["protocol"]`` records the rate, strain and convention.
+            ``first_normal_stress_difference`` is ``N(t)``; the output column
+            ``extensional_viscosity`` is ``eta_P^+(t)``; ``info["protocol"]`` records the
+            rate, strain and convention.
 
         Raises
         ------
         SolverError
             If the material fails or returns a non-finite stress before ``t_max``.
         """
+        check_material(self, material)
         times = self.times()
         try:
             response = material.respond(self.flow, times, **options)
@@ -120,14 +118,13 @@ class PlanarExtension:
             failure = str(exc)
         if failure is not None:
             reached = self._time_reached(material, times, options)
-            raise SolverError(f"{self!r} on {material!r}: stress finite only up to time "
+            raise SolverError(f"{self.describe()} on {material!r}: stress finite only up to time "
                               f"{reached:g} (Hencky strain {self.rate * reached:g}) of "
                               f"t_max = {times[-1]:g}, as when a stretch grows without bound "
                               f"past a steady-state divergence ({failure})") from None
-        response.info["protocol"] = {"name": "PlanarExtension", "rate": self.rate,
-                                     "strain": self.strain, "n": int(self.n),
-                                     "viscosity": VISCOSITY}
-        return response
+        return self.finish(response, outputs={
+            "extensional_viscosity": response.first_normal_stress_difference / self.rate},
+            protocol={"viscosity": VISCOSITY})
 
     def _time_reached(self, material, times: np.ndarray, options: dict) -> float:
         """The last output time up to which ``material`` responds with a finite stress
@@ -163,16 +160,17 @@ class ExtensionalFlowCurve(FlowCurve):
 
     kind: ClassVar[str] = KIND
 
-    def _describe(self) -> dict:
-        return {**super()._describe(), "viscosity": VISCOSITY}
+    def outputs(self, stress: np.ndarray) -> dict[str, np.ndarray]:
+        """``extensional_viscosity`` ``eta_P(e) = (S_xx - S_yy) / e`` per rate."""
+        return {"extensional_viscosity": (stress[:, 0, 0] - stress[:, 1, 1]) / self.rates}
 
-    def run(self, material) -> FlowCurveResponse:
+    def run(self, material, **options) -> FlowCurveResponse:
         """Steady states of ``material``; one row per rate.
 
         Returns
         -------
         FlowCurveResponse
-            ``normal_stress_difference`` is ``N(e)``; :func:`extensional_viscosity` gives
-            ``eta_P(e)``.
+            ``first_normal_stress_difference`` is ``N(e)``; the ``extensional_viscosity``
+            column is ``eta_P(e)`` (:func:`extensional_viscosity` gives the same).
         """
-        return super().run(material)
+        return super().run(material, **options)

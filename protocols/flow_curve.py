@@ -7,26 +7,40 @@ from typing import ClassVar
 
 import numpy as np
 
-from rheoframe.flow import Flow
 from rheoframe.response import FlowCurveResponse
+from rheoframe.validation import RealArray
+
+from .base import Protocol, check_material
 
 __all__ = ["FlowCurve"]
 
 
+def _options(name: str, value) -> dict:
+    if not isinstance(value, dict):
+        raise TypeError(f"{name} must be a dict of options for the material, got {value!r}")
+    return dict(value)
+
+
 @dataclass(frozen=True)
-class FlowCurve:
+class FlowCurve(Protocol):
     """Steady states of simple shear at each of ``rates``.
 
-    Uses the material's vectorised ``steady_states(kind, rates)`` when it has one
-    (closed forms, or verified integration for continuum models), else its
-    ``steady_state(flow)`` per rate (e.g. simulation averages).
+    Uses the material's ``steady_states(kind, rates)`` (closed forms or verified
+    integration for continuum models; one ``steady_state(flow)`` per rate by default, e.g.
+    simulation averages).
 
     Parameters
     ----------
     rates : array_like, shape (n,)
-        Shear rates ``> 0`` (1/time).
+        Shear rates ``> 0`` (1/time), ``n >= 1``.
     options : dict
         Passed to the material (e.g. ``method="integrate"``).
+
+    Notes
+    -----
+    The result's ``viscosity`` column is ``Sigma_xy / rate`` (stress x time).  A rate whose
+    steady state is not representable in floating point (overflow) raises ``ValueError``
+    naming it.
     """
 
     rates: np.ndarray
@@ -34,31 +48,33 @@ class FlowCurve:
 
     #: The flow pattern whose steady states are computed.
     kind: ClassVar[str] = "simple_shear"
+    rules = {"rates": RealArray(0.0), "options": _options}
 
-    def __post_init__(self) -> None:
-        rates = np.atleast_1d(np.asarray(self.rates, dtype=float))
-        if rates.ndim != 1 or rates.size == 0:
-            raise ValueError("rates must be a non-empty 1-D array")
-        if not np.all(np.isfinite(rates) & (rates > 0)):
-            raise ValueError("rates must be finite and > 0")
-        object.__setattr__(self, "rates", rates)
+    def outputs(self, stress: np.ndarray) -> dict[str, np.ndarray]:
+        """Protocol outputs from the steady stresses ``(n, 2, 2)``."""
+        return {"viscosity": stress[:, 0, 1] / self.rates}
 
-    def _describe(self) -> dict:
-        return {"name": type(self).__name__, "n": int(self.rates.size)}
-
-    def run(self, material) -> FlowCurveResponse:
-        """Steady states of ``material``; one row per rate."""
-        kind = self.kind
-        if hasattr(material, "steady_states"):
-            stress, fields, info = material.steady_states(kind, self.rates, **self.options)
-        else:
-            states = [material.steady_state(Flow.of_kind(kind, r), **self.options)
-                      for r in self.rates]
-            stress = np.stack([s.stress for s in states])
-            fields = {k: np.stack([s.fields[k] for s in states]) for k in states[0].fields}
-            info = {"method": states[0].method,
-                    "stress_error": np.stack([s.stress_error for s in states]).tolist()}
-        info["protocol"] = self._describe()
-        return FlowCurveResponse(stress=stress, fields=fields, parameters=material.parameters,
-                                 model=type(material).__name__,
-                                 flow={"kind": kind, "rate": None}, info=info, rate=self.rates)
+    def run(self, material, **options) -> FlowCurveResponse:
+        """Steady states of ``material``, one row per rate; ``options`` (merged over
+        ``self.options``) go to ``material.steady_states``."""
+        check_material(self, material)
+        options = {**self.options, **options}
+        with self.failures(material), np.errstate(over="ignore", invalid="ignore"):
+            stress, fields, info = material.steady_states(self.kind, self.rates, **options)
+        stress = np.asarray(stress, dtype=float)
+        finite = np.isfinite(stress).all(axis=(1, 2))
+        for values in fields.values():
+            finite &= np.isfinite(np.asarray(values, dtype=float)).reshape(len(finite),
+                                                                            -1).all(axis=1)
+        if not finite.all():
+            bad = self.rates[~finite]
+            raise ValueError(f"{self.describe()} on {material!r}: the steady state is not "
+                             f"finite at rates {bad.tolist()} (overflow or underflow of the "
+                             f"stress); use rates whose steady state is representable")
+        response = FlowCurveResponse(stress=stress, fields=fields,
+                                     parameters=material.parameters,
+                                     model=type(material).__name__,
+                                     flow={"kind": self.kind, "rate": None}, info=info,
+                                     rate=np.array(self.rates))
+        with np.errstate(over="ignore"):
+            return self.finish(response, outputs=self.outputs(stress))

@@ -11,15 +11,18 @@ more periods and reporting their difference.  The last period is analysed by
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from rheoframe.flow import Flow
-from rheoframe.laos import OscillationAnalysis, analyse_oscillation
-from rheoframe.material import restartable
-from rheoframe.response import Response
+from rheoframe.response import Response, Result
 from rheoframe.solvers import Rosenbrock, SolverError
+from rheoframe.validation import Choice, Integer, Real, RealArray
+
+from .base import Protocol, check_material
 
 __all__ = ["Oscillatory", "OscillatoryResult", "FrequencySweep", "AmplitudeSweep",
            "SweepResult"]
@@ -27,26 +30,109 @@ __all__ = ["Oscillatory", "OscillatoryResult", "FrequencySweep", "AmplitudeSweep
 _SHOOTING_SOLVER = Rosenbrock(rtol=1e-10, atol=1e-14)
 
 
-@dataclass(frozen=True)
-class OscillatoryResult:
+def _analysis_class():
+    from rheoframe.laos import OscillationAnalysis
+
+    return OscillationAnalysis
+
+
+def _summary(analysis) -> dict[str, float]:
+    """The scalar moduli of one analysed oscillation, by column name."""
+    e, v = analysis.elastic_coefficients, analysis.viscous_coefficients
+    third = analysis.odd_intensity_ratios
+    return {
+        "storage_modulus": analysis.storage_modulus,
+        "loss_modulus": analysis.loss_modulus,
+        "I3_over_I1": float(third[0]) if third.size else float("nan"),
+        "e3_over_e1": float(e[1] / e[0]) if e.size > 1 else float("nan"),
+        "v3_over_v1": float(v[1] / v[0]) if v.size > 1 else float("nan"),
+        "minimum_strain_modulus": analysis.minimum_strain_modulus,
+        "large_strain_modulus": analysis.large_strain_modulus,
+        "minimum_rate_viscosity": analysis.minimum_rate_viscosity,
+        "large_rate_viscosity": analysis.large_rate_viscosity,
+    }
+
+
+def _analysis_payload(analysis, prefix: str):
+    arrays, meta = {}, {}
+    for f in dataclasses.fields(analysis):
+        value = getattr(analysis, f.name)
+        if isinstance(value, np.ndarray):
+            arrays[f"{prefix}{f.name}"] = value
+        else:
+            meta[f.name] = list(value) if isinstance(value, tuple) else value
+    return arrays, meta
+
+
+def _analysis_restore(arrays, meta: dict, prefix: str):
+    cls = _analysis_class()
+    values = {}
+    for f in dataclasses.fields(cls):
+        if f.name in meta:
+            value = meta[f.name]
+            values[f.name] = tuple(value) if isinstance(value, list) else value
+        else:
+            values[f.name] = arrays[f"{prefix}{f.name}"]
+    return cls(**values)
+
+
+@dataclass(frozen=True, eq=False)
+class OscillatoryResult(Result):
     """The periodic response: the last period and its analysis.
 
     Attributes
     ----------
     response : Response
-        One period of the periodic state (time from the start of the oscillation).
+        One period of the periodic state (time from the start of the oscillation); for
+        materials that cannot restart, the whole run of ``cycles`` periods (the last one
+        analysed).
     analysis : OscillationAnalysis
         ``G'``, ``G''``, harmonics, Chebyshev and Lissajous moduli.
     periodicity : float
         ``max |S_k+1 - S_k| / max |S_k|`` between the last two periods (shear stress).
     periods : int
         Periods integrated in all (transient, shooting, verification).
+    protocol : dict or None
+        The protocol's ``to_dict()``.
+
+    Notes
+    -----
+    :meth:`columns` are the period's time series (as :meth:`Response.columns`) followed by
+    the scalar moduli of the analysis (``storage_modulus``, ``loss_modulus``,
+    ``I3_over_I1``, ...), each repeated along the period so the table stays rectangular.
     """
 
     response: Response
-    analysis: OscillationAnalysis
+    analysis: Any
     periodicity: float
     periods: int
+    protocol: dict | None = None
+
+    axis = "time"
+
+    @property
+    def parameters(self) -> dict[str, float]:
+        return self.response.parameters
+
+    @property
+    def model(self) -> str:
+        return self.response.model
+
+    @property
+    def info(self) -> dict:
+        return self.response.info
+
+    @property
+    def time(self) -> np.ndarray:
+        return self.response.time
+
+    @property
+    def strain(self) -> np.ndarray:
+        return self.response.strain
+
+    @property
+    def shear_stress(self) -> np.ndarray:
+        return self.response.shear_stress
 
     @property
     def storage_modulus(self) -> float:
@@ -55,6 +141,30 @@ class OscillatoryResult:
     @property
     def loss_modulus(self) -> float:
         return self.analysis.loss_modulus
+
+    def summary(self) -> dict[str, float]:
+        """The scalar moduli by name (the columns of a sweep)."""
+        return _summary(self.analysis)
+
+    def columns(self) -> dict[str, np.ndarray]:
+        cols = self.response.columns()
+        n = self.response.time.size
+        cols.update({k: np.full(n, v) for k, v in self.summary().items()})
+        return cols
+
+    def _payload(self, prefix: str):
+        arrays, response_meta = self.response._payload(prefix + "response/")
+        more, analysis_meta = _analysis_payload(self.analysis, prefix + "analysis/")
+        arrays.update(more)
+        return arrays, {"response": response_meta, "analysis": analysis_meta,
+                        "periodicity": self.periodicity, "periods": self.periods,
+                        "protocol": self.protocol}
+
+    @classmethod
+    def _restore(cls, arrays, meta: dict, prefix: str):
+        return cls(Response._restore(arrays, meta["response"], prefix + "response/"),
+                   _analysis_restore(arrays, meta["analysis"], prefix + "analysis/"),
+                   meta["periodicity"], meta["periods"], meta.get("protocol"))
 
 
 def _state_vector(fields: dict, index: int) -> np.ndarray:
@@ -78,7 +188,7 @@ def _state_dict(template: dict, x: np.ndarray) -> dict:
 
 
 @dataclass(frozen=True)
-class Oscillatory:
+class Oscillatory(Protocol):
     """Oscillatory shear ``gamma = amplitude sin(frequency t)`` until periodic.
 
     Parameters
@@ -90,7 +200,7 @@ class Oscillatory:
     cycles : int
         Periods integrated from rest before the periodic state is sought.
     points_per_cycle : int
-        Outputs in the analysed period.
+        Outputs in the analysed period (``>= 32``).
     tol : float
         Largest accepted period-to-period change of the shear stress (relative).
     method : {"shooting", "integrate"}
@@ -109,19 +219,9 @@ class Oscillatory:
     method: str = "shooting"
     max_cycles: int = 20_000
 
-    def __post_init__(self) -> None:
-        for name in ("amplitude", "frequency"):
-            x = getattr(self, name)
-            if not (np.isfinite(x) and x > 0):
-                raise ValueError(f"{name} = {x!r} must be a finite number > 0")
-        if int(self.cycles) != self.cycles or self.cycles < 1:
-            raise ValueError(f"cycles = {self.cycles!r} must be an integer >= 1")
-        if self.points_per_cycle < 32:
-            raise ValueError(f"points_per_cycle = {self.points_per_cycle!r} must be >= 32")
-        if not 0 < self.tol < 1:
-            raise ValueError(f"tol = {self.tol!r} must satisfy 0 < tol < 1")
-        if self.method not in ("shooting", "integrate"):
-            raise ValueError(f"method must be 'shooting' or 'integrate', got {self.method!r}")
+    rules = {"amplitude": Real(0.0), "frequency": Real(0.0), "cycles": Integer(1),
+             "points_per_cycle": Integer(32), "tol": Real(0.0, 1.0),
+             "method": Choice(("shooting", "integrate")), "max_cycles": Integer(1)}
 
     @property
     def flow(self) -> Flow:
@@ -131,16 +231,21 @@ class Oscillatory:
     def period(self) -> float:
         return 2 * np.pi / self.frequency
 
-    def _period(self, material, state, k: int, n: int, solver) -> Response:
+    def _period(self, material, state, k: int, n: int, options: dict) -> Response:
         times = self.period * (k + np.linspace(0.0, 1.0, n))
-        try:
-            return material.respond(self.flow, times, initial=state, solver=solver)
-        except SolverError as exc:
-            raise SolverError(f"Oscillatory(amplitude={self.amplitude:g}, "
-                              f"frequency={self.frequency:g}) on {material!r}, period {k}: "
-                              f"{exc}") from None
+        where = f"period {k} (t = {times[0]:.6g} to {times[-1]:.6g})"
+        with self.failures(material, where):
+            try:
+                return material.respond(self.flow, times, initial=state, **options)
+            except ValueError as exc:
+                if state is None:
+                    raise
+                # a state the integration itself produced was refused: a numerical failure
+                raise SolverError(f"the state reached by integration was rejected: {exc}; "
+                                  f"tighten the solver tolerances or use fewer, longer "
+                                  f"steps (max_step)") from None
 
-    def _shoot(self, material, state, k: int, solver):
+    def _shoot(self, material, state, k: int, options: dict):
         """Newton on x -> P(x) - x, P the one-period map (finite-difference monodromy).
 
         An accelerator only: returns the best iterate (the residual may stall at the
@@ -151,7 +256,7 @@ class Oscillatory:
         free = np.flatnonzero(x != 0.0)          # identically-zero components stay zero
         periods, best, best_norm = 0, None, np.inf
         for _ in range(8):
-            r = self._period(material, _state_dict(template, x), k, 2, solver)
+            r = self._period(material, _state_dict(template, x), k, 2, options)
             px = _state_vector(r.fields, -1)
             periods += 1
             norm = np.max(np.abs(px - x)[free] / (np.abs(x[free]) + 1e-12))
@@ -164,95 +269,127 @@ class Oscillatory:
                 dx = 1e-6 * max(abs(x[j]), 1e-3)
                 xp = x.copy()
                 xp[j] += dx
-                rp = self._period(material, _state_dict(template, xp), k, 2, solver)
+                rp = self._period(material, _state_dict(template, xp), k, 2, options)
                 J[:, col] = (_state_vector(rp.fields, -1)[free] - px[free]) / dx
                 periods += 1
             x = x.copy()
             x[free] += np.linalg.solve(J - np.eye(free.size), -(px - x)[free])
         return _state_dict(template, best), periods
 
-    def _run_once(self, material) -> OscillatoryResult:
+    def _not_periodic(self, material, periods: int, change: float) -> SolverError:
+        return SolverError(f"{self.describe()} on {material!r}: not periodic after "
+                           f"{periods} periods (change {change:.2e} > tol {self.tol:g})")
+
+    def _result(self, response: Response, change: float, periods: int,
+                window: slice = slice(None)) -> OscillatoryResult:
+        """Analyse ``response[window]`` (the last period) and record the protocol."""
+        from rheoframe.laos import analyse_oscillation
+
+        analysis = analyse_oscillation(response.time[window], response.strain[window],
+                                       response.shear_stress[window],
+                                       frequency=self.frequency, amplitude=self.amplitude)
+        response = self.finish(response, periodicity=change, periods=periods)
+        return OscillatoryResult(response, analysis, change, periods, self.to_dict())
+
+    def _run_once(self, material, options: dict) -> OscillatoryResult:
         """For materials that cannot restart from a given state (simulations): one run of
         ``cycles`` periods; the last is analysed and compared with the one before."""
-        n = int(self.points_per_cycle)
-        times = self.period * np.arange(int(self.cycles) * n + 1) / n
-        r = material.respond(self.flow, times)
+        if self.cycles < 2:
+            raise ValueError(f"cycles = {self.cycles} must be >= 2 to check periodicity in a "
+                             f"single run ({type(material).__name__} cannot restart)")
+        n = self.points_per_cycle
+        times = self.period * np.arange(self.cycles * n + 1) / n
+        with self.failures(material):
+            r = material.respond(self.flow, times, **options)
         last, before = slice(-n - 1, None), slice(-2 * n - 1, -n)
         scale = np.abs(r.shear_stress[last]).max()
         change = np.abs(r.shear_stress[last] - r.shear_stress[before]).max() / scale
         if not change <= self.tol:
-            raise SolverError(f"Oscillatory(amplitude={self.amplitude:g}, frequency="
-                              f"{self.frequency:g}) on {material!r}: not periodic after "
-                              f"{self.cycles} periods (change {change:.2e} > tol {self.tol:g})")
-        analysis = analyse_oscillation(r.time[last], r.strain[last], r.shear_stress[last],
-                                       frequency=self.frequency, amplitude=self.amplitude)
-        return OscillatoryResult(r, analysis, change, int(self.cycles))
+            raise self._not_periodic(material, self.cycles, change)
+        return self._result(r, change, self.cycles, window=last)
 
-    def run(self, material, solver=None) -> OscillatoryResult:
+    def run(self, material, **options) -> OscillatoryResult:
         """Periodic response of ``material``; raises if it is not periodic to ``tol``.
 
-        Materials whose ``respond`` takes no ``initial`` state (the vertex model) are run
-        once for ``cycles`` periods (choose ``cycles`` and a ``tol`` that suits their noise).
+        ``options`` go to ``material.respond``; ``solver`` defaults to a tight Rosenbrock
+        (``rtol = 1e-10``) for continuum models.  Materials that cannot restart from a
+        given state (the vertex model) are run once for ``cycles`` periods (choose
+        ``cycles`` and a ``tol`` that suits their noise).
         """
-        if not restartable(material):
-            if self.cycles < 2:
-                raise ValueError("cycles must be >= 2 to check periodicity in a single run")
-            return self._run_once(material)
-        solver = _SHOOTING_SOLVER if solver is None else solver
-        r = self._period(material, None, 0, 2, solver)
+        check_material(self, material)
+        if not material.capabilities.restart:
+            return self._run_once(material, options)
+        options = dict(options)
+        if options.get("solver") is None:
+            options["solver"] = _SHOOTING_SOLVER
+        r = self._period(material, None, 0, 2, options)
         k, periods = 1, 1
         state = {name: v[-1] for name, v in r.fields.items()}
         if self.method == "shooting":
-            for k in range(1, int(self.cycles)):
-                r = self._period(material, state, k, 2, solver)
+            for k in range(1, self.cycles):
+                r = self._period(material, state, k, 2, options)
                 state = {name: v[-1] for name, v in r.fields.items()}
-            k = int(self.cycles)
+            k = self.cycles
             periods = k
-            state, used = self._shoot(material, state, k, solver)
+            state, used = self._shoot(material, state, k, options)
             periods += used
         # verify (and, after shooting, polish by a few periods of plain integration)
         limit = self.max_cycles if self.method == "integrate" else periods + 12
-        n = int(self.points_per_cycle) + 1
-        first = self._period(material, state, k, n, solver)
+        n = self.points_per_cycle + 1
+        first = self._period(material, state, k, n, options)
         periods += 1
         while True:
             state = {name: v[-1] for name, v in first.fields.items()}
-            second = self._period(material, state, k + 1, n, solver)
+            second = self._period(material, state, k + 1, n, options)
             periods += 1
             scale = np.abs(second.shear_stress).max()
             change = np.abs(second.shear_stress - first.shear_stress).max() / scale
             if change <= self.tol or periods >= limit:
                 break
             first, k = second, k + 1
-        if change > self.tol:
-            raise SolverError(f"Oscillatory(amplitude={self.amplitude:g}, frequency="
-                              f"{self.frequency:g}) on {material!r}: not periodic after "
-                              f"{periods} periods (change {change:.2e} > tol {self.tol:g})")
-        analysis = analyse_oscillation(second.time, second.strain, second.shear_stress,
-                                       frequency=self.frequency, amplitude=self.amplitude)
-        second.info["protocol"] = {"name": "Oscillatory", "amplitude": self.amplitude,
-                                   "frequency": self.frequency, "periodicity": change,
-                                   "periods": periods}
-        return OscillatoryResult(second, analysis, change, periods)
+        if not change <= self.tol:
+            raise self._not_periodic(material, periods, change)
+        return self._result(second, change, periods)
 
 
-@dataclass(frozen=True)
-class SweepResult:
+@dataclass(frozen=True, eq=False)
+class SweepResult(Result):
     """Moduli along a sweep.
 
     Attributes
     ----------
-    axis : str
-        ``"frequency"`` or ``"amplitude"``.
     values : ndarray, shape (n,)
         The swept values.
     results : list of OscillatoryResult
         One per value.
+    axis : str
+        ``"frequency"`` or ``"amplitude"``.
+    protocol : dict or None
+        The sweep's ``to_dict()``.
     """
 
-    axis: str
     values: np.ndarray
     results: list = field(repr=False)
+    axis: str = "frequency"
+    protocol: dict | None = None
+
+    @property
+    def parameters(self) -> dict[str, float]:
+        return self.results[0].parameters
+
+    @property
+    def model(self) -> str:
+        return self.results[0].model
+
+    @property
+    def info(self) -> dict:
+        return {"periods": [r.periods for r in self.results],
+                "periodicity": [r.periodicity for r in self.results]}
+
+    def __getattr__(self, name: str):
+        if name in ("frequency", "amplitude") and name == self.__dict__.get("axis"):
+            return self.values
+        raise AttributeError(f"SweepResult has no attribute {name!r}")
 
     @property
     def storage_modulus(self) -> np.ndarray:
@@ -264,53 +401,80 @@ class SweepResult:
 
     def columns(self) -> dict[str, np.ndarray]:
         """Named columns: the axis, G', G'', I3/I1, e3/e1, v3/v1, Lissajous moduli."""
-        a = [r.analysis for r in self.results]
-        return {
-            self.axis: self.values,
-            "storage_modulus": self.storage_modulus,
-            "loss_modulus": self.loss_modulus,
-            "I3_over_I1": np.array([x.odd_intensity_ratios[0] for x in a]),
-            "e3_over_e1": np.array([x.elastic_coefficients[1] / x.elastic_coefficients[0]
-                                    for x in a]),
-            "v3_over_v1": np.array([x.viscous_coefficients[1] / x.viscous_coefficients[0]
-                                    for x in a]),
-            "minimum_strain_modulus": np.array([x.minimum_strain_modulus for x in a]),
-            "large_strain_modulus": np.array([x.large_strain_modulus for x in a]),
-            "minimum_rate_viscosity": np.array([x.minimum_rate_viscosity for x in a]),
-            "large_rate_viscosity": np.array([x.large_rate_viscosity for x in a]),
-        }
+        rows = [r.summary() for r in self.results]
+        out = {self.axis: np.asarray(self.values)}
+        out.update({k: np.array([row[k] for row in rows]) for k in rows[0]})
+        return out
 
-    def to_dataframe(self):
-        import pandas as pd
+    def _payload(self, prefix: str):
+        arrays = {f"{prefix}values": np.asarray(self.values)}
+        metas = []
+        for i, r in enumerate(self.results):
+            more, meta = r._payload(f"{prefix}results/{i}/")
+            arrays.update(more)
+            metas.append(meta)
+        return arrays, {"axis": self.axis, "results": metas, "protocol": self.protocol}
 
-        return pd.DataFrame(self.columns())
+    @classmethod
+    def _restore(cls, arrays, meta: dict, prefix: str):
+        results = [OscillatoryResult._restore(arrays, m, f"{prefix}results/{i}/")
+                   for i, m in enumerate(meta["results"])]
+        return cls(arrays[f"{prefix}values"], results, meta["axis"], meta.get("protocol"))
 
 
 @dataclass(frozen=True)
-class FrequencySweep:
-    """SAOS: :class:`Oscillatory` at fixed small ``amplitude`` over ``frequencies``."""
+class FrequencySweep(Protocol):
+    """SAOS: :class:`Oscillatory` at fixed small ``amplitude`` over ``frequencies``.
+
+    Parameters
+    ----------
+    frequencies : array_like, shape (n,)
+        Angular frequencies ``> 0`` (rad/time), ``n >= 1``.
+    amplitude : float
+        Strain amplitude ``> 0``.
+    points_per_cycle : int
+        Outputs per analysed period (``>= 32``).
+    """
 
     frequencies: np.ndarray
     amplitude: float = 1e-3
     points_per_cycle: int = 128
 
-    def run(self, material, solver=None) -> SweepResult:
-        w = np.atleast_1d(np.asarray(self.frequencies, dtype=float))
-        results = [Oscillatory(self.amplitude, wk, points_per_cycle=self.points_per_cycle
-                               ).run(material, solver) for wk in w]
-        return SweepResult("frequency", w, results)
+    rules = {"frequencies": RealArray(0.0), "amplitude": Real(0.0),
+             "points_per_cycle": Integer(32)}
+
+    def run(self, material, **options) -> SweepResult:
+        """One :class:`Oscillatory` per frequency; ``options`` as there."""
+        check_material(self, material)
+        results = [Oscillatory(self.amplitude, float(w), points_per_cycle=self.points_per_cycle
+                               ).run(material, **options) for w in self.frequencies]
+        return SweepResult(np.array(self.frequencies), results, "frequency", self.to_dict())
 
 
 @dataclass(frozen=True)
-class AmplitudeSweep:
-    """LAOS: :class:`Oscillatory` at fixed ``frequency`` over ``amplitudes``."""
+class AmplitudeSweep(Protocol):
+    """LAOS: :class:`Oscillatory` at fixed ``frequency`` over ``amplitudes``.
+
+    Parameters
+    ----------
+    amplitudes : array_like, shape (n,)
+        Strain amplitudes ``> 0``, ``n >= 1``.
+    frequency : float
+        Angular frequency ``> 0`` (rad/time).
+    points_per_cycle : int
+        Outputs per analysed period (``>= 32``).
+    """
 
     amplitudes: np.ndarray
     frequency: float = 1.0
     points_per_cycle: int = 256
 
-    def run(self, material, solver=None) -> SweepResult:
-        g = np.atleast_1d(np.asarray(self.amplitudes, dtype=float))
-        results = [Oscillatory(gk, self.frequency, points_per_cycle=self.points_per_cycle
-                               ).run(material, solver) for gk in g]
-        return SweepResult("amplitude", g, results)
+    rules = {"amplitudes": RealArray(0.0), "frequency": Real(0.0),
+             "points_per_cycle": Integer(32)}
+
+    def run(self, material, **options) -> SweepResult:
+        """One :class:`Oscillatory` per amplitude; ``options`` as there."""
+        check_material(self, material)
+        results = [Oscillatory(float(g), self.frequency, points_per_cycle=self.points_per_cycle
+                               ).run(material, **options) for g in self.amplitudes]
+        return SweepResult(np.array(self.amplitudes), results, "amplitude", self.to_dict())

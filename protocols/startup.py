@@ -3,18 +3,20 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
 
 import numpy as np
 
 from rheoframe.flow import Flow
 from rheoframe.response import Response
+from rheoframe.validation import Flag, Integer, Real
+
+from .base import Protocol, check_material
 
 __all__ = ["Startup"]
 
 
 @dataclass(frozen=True)
-class Startup:
+class Startup(Protocol):
     """Shear startup at constant ``rate`` up to ``strain``, sampled at ``n`` strains.
 
     Parameters
@@ -29,6 +31,8 @@ class Startup:
         If given, the first strain at which the shear stress rises through ``threshold`` is
         located (e.g. the paper's ``gamma_c`` with ``threshold = 1e-5``) and reported as
         ``response.info["events"]["shear_stress"]["strain"]`` (nan if never).
+    stop_at_threshold : bool
+        Stop integrating at the threshold (later outputs are nan).
 
     Examples
     --------
@@ -45,38 +49,28 @@ class Startup:
     threshold: float | None = None
     stop_at_threshold: bool = False
 
-    def __post_init__(self) -> None:
-        if not (np.isfinite(self.rate) and self.rate > 0):
-            raise ValueError(f"rate = {self.rate!r} must be a finite number > 0")
-        if not (np.isfinite(self.strain) and self.strain > 0):
-            raise ValueError(f"strain = {self.strain!r} must be a finite number > 0")
-        if int(self.n) != self.n or self.n < 2:
-            raise ValueError(f"n = {self.n!r} must be an integer >= 2")
+    rules = {"rate": Real(0.0), "strain": Real(0.0), "n": Integer(2),
+             "threshold": Real(optional=True), "stop_at_threshold": Flag()}
+
+    def check(self) -> None:
         if self.stop_at_threshold and self.threshold is None:
             raise ValueError("stop_at_threshold needs a threshold")
 
-    @cached_property
+    @property
     def flow(self) -> Flow:
         """The imposed flow, simple shear at ``rate``."""
         return Flow.simple_shear(self.rate)
 
-    @cached_property
-    def _times(self) -> np.ndarray:
-        times = np.linspace(0.0, self.strain, int(self.n)) / self.rate
-        times.setflags(write=False)
-        return times
-
     def times(self) -> np.ndarray:
-        """Output times ``linspace(0, strain, n) / rate`` (read-only)."""
-        return self._times
+        """Output times ``linspace(0, strain, n) / rate``, shape ``(n,)``."""
+        return np.linspace(0.0, self.strain, self.n) / self.rate
 
     def run(self, material, **options) -> Response:
         """Run on any material (``respond(flow, times, **options)``)."""
+        check_material(self, material)
         if self.threshold is not None:
             options.setdefault("events", {"shear_stress": self.threshold})
             options.setdefault("stop_at_event", self.stop_at_threshold)
-        response = material.respond(self.flow, self.times(), **options)
-        response.info["protocol"] = {"name": "Startup", "rate": self.rate,
-                                     "strain": self.strain, "n": int(self.n),
-                                     "threshold": self.threshold}
-        return response
+        with self.failures(material):
+            response = material.respond(self.flow, self.times(), **options)
+        return self.finish(response)

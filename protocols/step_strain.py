@@ -8,13 +8,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from rheoframe.flow import Flow, FlowHistory
-from rheoframe.material import restartable
+from rheoframe.material import NotSupported
 from rheoframe.response import Response
-from rheoframe.solvers import SolverError
+from rheoframe.validation import Choice, Integer, Real
 
-__all__ = ["StepStrain", "relaxation_times", "plain_state"]
+from .base import Protocol, check_material
+
+__all__ = ["StepStrain", "relaxation_times", "plain_state", "GRID_RULES"]
 
 SPACINGS = ("log", "linear")
+
+#: Checks of the settings of a relaxation output grid (:func:`relaxation_times`).
+GRID_RULES = {"duration": Real(0.0), "n": Integer(2), "spacing": Choice(SPACINGS),
+              "decades": Real(0.0)}
 
 
 def relaxation_times(duration: float, n: int, spacing: str = "log",
@@ -48,26 +54,20 @@ def plain_state(fields: dict) -> dict:
     return {k: np.asarray(v, dtype=float).tolist() for k, v in fields.items()}
 
 
-def check_grid(duration: float, n: int, spacing: str, decades: float) -> None:
-    """``ValueError`` naming the first invalid argument of a relaxation grid."""
-    if not (np.isfinite(duration) and duration > 0):
-        raise ValueError(f"duration = {duration!r} must be a finite number > 0")
-    if int(n) != n or n < 2:
-        raise ValueError(f"n = {n!r} must be an integer >= 2")
-    if spacing not in SPACINGS:
-        raise ValueError(f"spacing must be one of {SPACINGS}, got {spacing!r}")
-    if not (np.isfinite(decades) and decades > 0):
-        raise ValueError(f"decades = {decades!r} must be a finite number > 0")
+def last_state(response: Response) -> dict:
+    """The state at the last output of ``response``, by field name."""
+    return {name: values[-1] for name, values in response.fields.items()}
 
 
 @dataclass(frozen=True)
-class StepStrain:
+class StepStrain(Protocol):
     """Stress relaxation after a step of shear strain ``amplitude`` applied from rest.
 
-    The step is instantaneous by default: the exact ``rate -> inf`` limit of a ramp,
-    derived from the model's law by :func:`rheoframe.step.instantaneous_step` (continuum
-    models only).  With ``ramp_time`` it is a finite ramp at rate ``amplitude / ramp_time``
-    (any material).  The material then relaxes with no flow (``Flow.simple_shear(0.0)``).
+    The step is instantaneous by default: the exact ``rate -> inf`` limit of a ramp, from
+    ``material.instantaneous_step`` (materials with ``capabilities.instantaneous_step``:
+    continuum models, :func:`rheoframe.step.instantaneous_step`).  With ``ramp_time`` it is
+    a finite ramp at rate ``amplitude / ramp_time`` (any material).  The material then
+    relaxes with no flow (``Flow.simple_shear(0.0)``).
 
     Parameters
     ----------
@@ -88,9 +88,9 @@ class StepStrain:
     Notes
     -----
     :meth:`run` returns the relaxation phase as a :class:`~rheoframe.response.Response`:
-    ``time`` from the end of the step (ramp), ``strain`` the held ``g0``, and in ``info``
-    ``"relaxation_modulus"`` (``G(t, g0) = Sigma_xy(t) / g0``, stress units, a list so the
-    response still saves; :meth:`relaxation_modulus` gives it as an array),
+    ``time`` from the end of the step (ramp), ``strain`` the held ``g0``, the output column
+    ``relaxation_modulus`` (``G(t, g0) = Sigma_xy(t) / g0``, stress units; also
+    ``response.relaxation_modulus`` and :meth:`relaxation_modulus`), and in ``info``
     ``"step_state"`` (the state right after the step) and ``"protocol"``.
 
     Examples
@@ -98,7 +98,7 @@ class StepStrain:
     >>> import rheoframe as rf
     >>> step = rf.protocols.StepStrain(amplitude=0.1, duration=10.0, n=61)
     >>> r = step.run(rf.models.Maxwell())
-    >>> round(float(step.relaxation_modulus(r)[0]), 12)
+    >>> round(float(r.relaxation_modulus[0]), 12)
     1.0
     """
 
@@ -109,27 +109,15 @@ class StepStrain:
     spacing: str = "log"
     decades: float = 6.0
 
-    def __post_init__(self) -> None:
-        if not (np.isfinite(self.amplitude) and self.amplitude > 0):
-            raise ValueError(f"amplitude = {self.amplitude!r} must be a finite number > 0")
-        check_grid(self.duration, self.n, self.spacing, self.decades)
-        if self.ramp_time is not None and not (np.isfinite(self.ramp_time)
-                                               and self.ramp_time > 0):
-            raise ValueError(f"ramp_time = {self.ramp_time!r} must be a finite number > 0 "
-                             f"or None (instantaneous step)")
+    rules = {"amplitude": Real(0.0), **GRID_RULES, "ramp_time": Real(0.0, optional=True)}
 
     def times(self) -> np.ndarray:
         """Output times of the relaxation, shape ``(n,)``, from the end of the step."""
-        return relaxation_times(self.duration, int(self.n), self.spacing, self.decades)
+        return relaxation_times(self.duration, self.n, self.spacing, self.decades)
 
     def relaxation_modulus(self, response: Response) -> np.ndarray:
         """``G(t, g0) = Sigma_xy(t) / g0`` of a response of :meth:`run`, shape ``(n,)``."""
         return response.shear_stress / self.amplitude
-
-    def _describe(self) -> dict:
-        return {"name": "StepStrain", "amplitude": self.amplitude, "duration": self.duration,
-                "n": int(self.n), "ramp_time": self.ramp_time, "spacing": self.spacing,
-                "decades": self.decades}
 
     def _run_history(self, material, **options) -> Response:
         """Ramp and relaxation as one piecewise flow, for materials that cannot restart
@@ -137,15 +125,15 @@ class StepStrain:
         history = FlowHistory((Flow.simple_shear(self.amplitude / self.ramp_time),
                                Flow.simple_shear(0.0)), (self.ramp_time, np.inf))
         times = self.ramp_time + self.times()
-        response = material.respond(history, np.concatenate([[0.0], times]), **options)
+        with self.failures(material):
+            response = material.respond(history, np.concatenate([[0.0], times]), **options)
         cut = slice(1, None)
         response = dataclasses.replace(
             response, stress=response.stress[cut], time=response.time[cut] - self.ramp_time,
             strain=np.full(times.size, self.amplitude),
             fields={k: v[cut] for k, v in response.fields.items()})
-        info = {**response.info, "protocol": self._describe()}
-        info["relaxation_modulus"] = self.relaxation_modulus(response).tolist()
-        return dataclasses.replace(response, info=info)
+        return self.finish(response,
+                           outputs={"relaxation_modulus": self.relaxation_modulus(response)})
 
     def run(self, material, **options) -> Response:
         """Step, then relax; ``options`` go to ``material.respond`` (e.g. ``solver``).
@@ -153,27 +141,33 @@ class StepStrain:
         Raises
         ------
         TypeError
-            Instantaneous step on a material with no symbolic law (give ``ramp_time``).
+            Instantaneous step on a material that declares none (give ``ramp_time``).
         SolverError
             An integration failed; the message names the protocol and its parameters, the
-            flow of the failing phase (rate 0: the relaxation) and the clock reached.
+            phase, the flow of the failing phase (rate 0: the relaxation) and the clock
+            reached.
         """
-        if self.ramp_time is not None and not restartable(material):
+        check_material(self, material)
+        caps = material.capabilities
+        if self.ramp_time is None and not caps.instantaneous_step:
+            raise NotSupported(f"{self.describe()}: {type(material).__name__} has no "
+                               f"instantaneous step; impose the step as a finite ramp "
+                               f"(ramp_time=...)")
+        if not caps.restart:
             return self._run_history(material, **options)
-        try:
-            if self.ramp_time is None:
-                from rheoframe.step import instantaneous_step
-
-                state = instantaneous_step(material, self.amplitude)
-            else:
+        if self.ramp_time is None:
+            with self.failures(material, "instantaneous step"):
+                state = material.instantaneous_step(self.amplitude)
+        else:
+            with self.failures(material, "ramp"):
                 ramp = material.respond(Flow.simple_shear(self.amplitude / self.ramp_time),
                                         np.array([0.0, self.ramp_time]), **options)
-                state = {name: ramp[name][-1] for name in ramp.fields}
+            state = last_state(ramp)
+        with self.failures(material, "relaxation"):
             response = material.respond(Flow.simple_shear(0.0), self.times(), initial=state,
                                         **options)
-        except SolverError as exc:
-            raise SolverError(f"{self!r}: {exc}") from None
-        info = {**response.info, "protocol": self._describe(), "step_state": plain_state(state),
-                "relaxation_modulus": self.relaxation_modulus(response).tolist()}
-        return dataclasses.replace(response, info=info,
-                                   strain=np.full(response.time.size, self.amplitude))
+        response = dataclasses.replace(response,
+                                       strain=np.full(response.time.size, self.amplitude))
+        return self.finish(response,
+                           outputs={"relaxation_modulus": self.relaxation_modulus(response)},
+                           step_state=plain_state(state))

@@ -4,18 +4,40 @@ Compose a model with a protocol::
 
     import rheoframe as rf
     r = rf.protocols.Startup(rate=1e-3, strain=10.0).run(rf.models.TissueModel(p0=3.7))
+
+The core (this package) imports none of its plug-ins: ``rf.models`` and ``rf.protocols``
+(the top-level ``models/`` and ``protocols/`` folders) are loaded on first use, and so are
+sympy, numba, pandas, matplotlib and ``scipy.interpolate``.
 """
 
-from . import models, protocols
+from __future__ import annotations
+
+import importlib
+
 from .fields import Parameter, Scalar, SymmetricTensor
-from .flow import Flow, FlowHistory
-from .material import Material, SteadyState
+from .flow import Flow, FlowHistory, ShearStress
+from .material import Capabilities, Material, NotSupported, SteadyState
 from .model import ConstitutiveModel
-from .response import FlowCurveResponse, Response, load
-from .solvers import Odeint, Rosenbrock, Scipy, SolverError
+from .response import FlowCurveResponse, Response, Result, ResultFileError, load
+from .solvers import Odeint, Rosenbrock, Scipy, Solver, SolverError
 
 __version__ = "0.1.0"
 
-__all__ = ["models", "protocols", "Flow", "FlowHistory", "Material", "SteadyState",
-           "ConstitutiveModel", "Response", "FlowCurveResponse", "load", "Scalar",
-           "SymmetricTensor", "Parameter", "Rosenbrock", "Scipy", "Odeint", "SolverError"]
+_PLUGINS = ("models", "protocols")
+
+__all__ = ["models", "protocols", "Flow", "FlowHistory", "ShearStress", "Material",
+           "Capabilities", "NotSupported", "SteadyState", "ConstitutiveModel", "Result",
+           "Response", "FlowCurveResponse", "ResultFileError", "load", "Scalar",
+           "SymmetricTensor", "Parameter", "Solver", "Rosenbrock", "Scipy", "Odeint",
+           "SolverError"]
+
+
+def __getattr__(name: str):
+    """Load a plug-in package (``models``, ``protocols``) on first use."""
+    if name in _PLUGINS:
+        return importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_PLUGINS))

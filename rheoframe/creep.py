@@ -267,8 +267,8 @@ def creep(model: ConstitutiveModel, stress: float, times, *, rtol: float = 1e-10
     -------
     Response
         ``time``, ``strain`` (``gamma(t)``, including the jump ``g0``), stress and fields;
-        ``info`` holds ``"rate"`` (``gd(t)``, 1/time), ``"compliance"``
-        (``J = gamma / S0``, 1/stress), ``"step_strain"`` (``g0``), ``"constraint_error"``
+        the output ``rate`` (``gd(t)``, 1/time); ``info`` holds ``"step_strain"`` (``g0``),
+        ``"constraint_error"``
         (``max |Sigma_xy - S0| / S0`` over the outputs), ``"baumgarte"`` (``k``, 1/time)
         and the solver statistics.
 
@@ -320,8 +320,7 @@ def creep(model: ConstitutiveModel, stress: float, times, *, rtol: float = 1e-10
     out = np.empty((times.size, 2, 2))
     system.stress_history(Y, reduced.c, out)
     strain = sol.y[m]
-    info = {"rate": rates.tolist(), "compliance": (strain / stress).tolist(),
-            "step_strain": g0, "stress": stress,
+    info = {"step_strain": g0, "stress": stress,
             "constraint_error": float(np.max(np.abs(out[:, 0, 1] - stress)) / stress),
             "baumgarte": reduced.k, "solver": f"scipy {method} rtol={rtol:g}",
             "stats": {"rhs_evaluations": int(sol.nfev), "jacobian_evaluations": int(sol.njev),
@@ -332,4 +331,4 @@ def creep(model: ConstitutiveModel, stress: float, times, *, rtol: float = 1e-10
                     flow={"kind": "simple_shear", "rate": None, "control": "stress",
                           "stress": stress, "shape": [list(r) for r in flow.shape],
                           "frequency": None},
-                    info=info, time=times, strain=strain)
+                    info=info, time=times, strain=strain, outputs={"rate": rates})

@@ -9,6 +9,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .validation import interval, real
+
 __all__ = ["Scalar", "SymmetricTensor", "Parameter"]
 
 
@@ -94,19 +96,10 @@ class Parameter:
 
     def allowed(self) -> str:
         """The allowed range as text, e.g. ``"0 < tau_p < inf"``."""
-        lo = "<=" if self.closed in ("lower", "both") else "<"
-        hi = "<=" if self.closed in ("upper", "both") else "<"
-        return f"{self.lower:g} {lo} {self.name} {hi} {self.upper:g}"
+        return interval(self.name, self.lower, self.upper, self.closed)
 
     def validate(self, value) -> float:
-        """Return ``value`` as a float, or raise ``ValueError`` naming the parameter."""
-        try:
-            x = float(value)
-        except (TypeError, ValueError):
-            raise ValueError(f"{self.name} must be a real number, got {value!r}") from None
-        lo_ok = x >= self.lower if self.closed in ("lower", "both") else x > self.lower
-        hi_ok = x <= self.upper if self.closed in ("upper", "both") else x < self.upper
-        if not (math.isfinite(x) and lo_ok and hi_ok):
-            raise ValueError(f"{self.name} = {value!r} is outside the allowed range "
-                             f"{self.allowed()}")
-        return x
+        """Return ``value`` as a float (:func:`rheoframe.validation.real`): ``TypeError`` for
+        strings, bools and other non-numbers, ``ValueError`` outside the allowed range (NaN
+        and inf included), each naming the parameter."""
+        return real(self.name, value, self.lower, self.upper, self.closed)

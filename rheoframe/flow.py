@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Flow", "FlowHistory"]
+__all__ = ["Flow", "FlowHistory", "ShearStress"]
 
 SIMPLE_SHEAR = ((0, 1), (0, 0))
 PLANAR_EXTENSION = ((1, 0), (0, -1))
@@ -205,3 +205,37 @@ class FlowHistory:
     def to_dict(self) -> dict:
         return {"kind": "history", "shape": [list(r) for r in self.shape],
                 "rates": [f.rate for f in self.segments], "durations": list(self.durations)}
+
+
+@dataclass(frozen=True)
+class ShearStress:
+    """Stress-controlled simple shear: ``Sigma_xy(t) = stress`` for ``t > 0``, from rest.
+
+    The loading of a creep test.  The shear rate is then an unknown that the material finds
+    (materials with ``capabilities.stress_control``); at ``t = 0+`` the material takes the
+    instantaneous step strain that raises the stress to ``stress``.
+
+    Parameters
+    ----------
+    stress : float
+        Imposed shear stress ``S0 > 0`` (stress units).
+    """
+
+    stress: float
+
+    def __post_init__(self) -> None:
+        from .validation import real
+
+        object.__setattr__(self, "stress", real("stress", self.stress, 0.0))
+
+    shape = SIMPLE_SHEAR
+    frequency = None
+
+    @property
+    def kind(self) -> str:
+        return "shear_stress"
+
+    def to_dict(self) -> dict:
+        return {"kind": "simple_shear", "rate": None, "control": "stress",
+                "stress": self.stress, "shape": [list(r) for r in SIMPLE_SHEAR],
+                "frequency": None}

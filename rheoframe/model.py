@@ -27,8 +27,8 @@ import numpy as np
 
 from .codegen import parameter_vector
 from .fields import Parameter, Scalar, SymmetricTensor
-from .flow import Flow, FlowHistory
-from .material import Material, SteadyState
+from .flow import SIMPLE_SHEAR, Flow, FlowHistory, ShearStress
+from .material import Capabilities, Material, SteadyState
 from .response import Response
 
 __all__ = ["ConstitutiveModel"]
@@ -41,6 +41,8 @@ class ConstitutiveModel(Material):
     naming the parameter and its allowed range) and read back as attributes.  Instances
     are immutable.
     """
+
+    capabilities = Capabilities(restart=True, instantaneous_step=True, stress_control=True)
 
     def __init_subclass__(cls, **kwargs) -> None:
         super().__init_subclass__(**kwargs)
@@ -138,14 +140,22 @@ class ConstitutiveModel(Material):
 
     # --- the material interface ------------------------------------------------------------
 
+    @classmethod
+    def parameter_specs(cls) -> dict[str, Parameter]:
+        """Each parameter's declaration (default, description, ``lower``/``upper`` bounds)
+        by name."""
+        return dict(cls._parameter_specs)
+
     def respond(self, flow: Flow, times: np.ndarray, *, solver=None, initial=None,
-                events=None, stop_at_event: bool = False) -> Response:
+                events=None, stop_at_event: bool = False, **creep_options) -> Response:
         """Integrate the response to ``flow`` switched on at ``t = 0``.
 
         Parameters
         ----------
-        flow : Flow or FlowHistory
-            Imposed flow: constant or harmonic rate, or piecewise-constant segments.
+        flow : Flow, FlowHistory or ShearStress
+            Imposed flow: constant or harmonic rate, or piecewise-constant segments; or an
+            imposed shear stress (creep, :func:`rheoframe.creep.creep`, which takes the
+            further options ``rtol``, ``method``, ``max_rate``, ``label``).
         times : ndarray, shape (n,)
             Increasing output times, ``times[0] >= 0``.
         solver : Solver, optional
@@ -161,7 +171,22 @@ class ConstitutiveModel(Material):
             only wants the event does not need.
         """
         from .integrate import integrate, integrate_history
+        from .solvers import check_solver
 
+        if isinstance(flow, ShearStress):
+            from .creep import creep
+
+            if solver is not None or initial is not None or events:
+                raise ValueError("a ShearStress loading takes no solver, initial or events "
+                                 "(creep options: rtol, method, max_rate)")
+            return creep(self, flow.stress, times, **creep_options)
+        if creep_options:
+            raise TypeError(f"{type(self).__name__}.respond got unexpected option(s) "
+                            f"{sorted(creep_options)}; options are solver, initial, events, "
+                            f"stop_at_event")
+        if not isinstance(flow, Flow | FlowHistory):
+            raise TypeError(f"flow must be a Flow, FlowHistory or ShearStress, got {flow!r}")
+        check_solver(solver)
         if isinstance(flow, FlowHistory):
             if events:
                 raise ValueError("events are not supported over a FlowHistory")
@@ -198,8 +223,7 @@ class ConstitutiveModel(Material):
                              f"got {method!r}")
         rates = np.atleast_1d(np.asarray(rates, dtype=float))
         if method != "integrate":
-            closed = getattr(self, "closed_form_steady", None)
-            result = closed(kind, rates) if closed is not None else None
+            result = self.closed_form_steady(kind, rates)
             if result is not None:
                 return result[0], result[1], {"method": "closed form"}
             if method == "closed form":
@@ -220,6 +244,13 @@ class ConstitutiveModel(Material):
         stress, fields, info = self.steady_states(flow.kind, [flow.rate], **options)
         return SteadyState(stress=stress[0], fields={k: v[0] for k, v in fields.items()},
                            method=info["method"])
+
+    def instantaneous_step(self, strain: float, *, shape: tuple = SIMPLE_SHEAR,
+                           initial: dict | None = None) -> dict:
+        """The exact state right after an instantaneous step (:mod:`rheoframe.step`)."""
+        from .step import instantaneous_step
+
+        return instantaneous_step(self, strain, shape=shape, initial=initial)
 
     def tangent_modulus(self, flow: Flow, state: dict | None = None) -> np.ndarray:
         """``d stress / d strain`` (2x2) under ``flow`` at ``state`` (default: rest).

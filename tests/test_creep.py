@@ -140,7 +140,7 @@ def test_invariants_over_stresses(m, fraction):
     S0 = fraction * (yield_stress(m) or 1.0)
     r = rf.protocols.Creep(S0, duration=1e3, n=41).run(m)
     assert all(np.all(np.isfinite(v)) for v in r.fields.values())
-    assert np.all(np.isfinite(r.stress)) and np.all(np.isfinite(r.info["rate"]))
+    assert np.all(np.isfinite(r.stress)) and np.all(np.isfinite(r.rate))
     conformation = r["orientation"] + np.eye(2)
     assert np.all(np.linalg.eigvalsh(conformation)[:, 0] > 0)
     if isinstance(m, TissueModel):
@@ -155,7 +155,7 @@ def test_response_round_trips(tmp_path):
     back = rf.load(r.save(tmp_path / "creep.npz"))
     np.testing.assert_array_equal(back.strain, r.strain)
     assert back.info["protocol"]["name"] == "Creep"
-    assert back.info["rate"] == r.info["rate"]
+    assert np.array_equal(back.rate, r.rate)
 
 
 @pytest.mark.parametrize("kwargs, match", [
@@ -171,12 +171,21 @@ def test_bad_input(kwargs, match):
         rf.protocols.Creep(**kwargs)
 
 
-def test_needs_a_continuum_model():
+def test_needs_a_material_that_declares_stress_control():
     class Other:
         parameters = {}
 
-    with pytest.raises(TypeError, match="continuum"):
+    with pytest.raises(TypeError, match="must be a rheoframe Material"):
         rf.protocols.Creep(1.0, 1.0).run(Other())
+
+    class StrainOnly(rf.Material):
+        parameters = {}
+
+        def respond(self, flow, times, **options):
+            raise AssertionError("never asked")
+
+    with pytest.raises(rf.NotSupported, match="stress_control"):
+        rf.protocols.Creep(1.0, 1.0).run(StrainOnly())
 
 
 class Softening(ConstitutiveModel):
@@ -207,4 +216,4 @@ def test_unsupportable_stresses_raise():
     with pytest.raises(CreepError, match=r"Creep\(stress=0.3.*no shear rate.*at t = 1\.5"):
         rf.protocols.Creep(0.3, 100.0, n=21).run(m)
     r = rf.protocols.Creep(0.2, 100.0, n=21).run(m)
-    assert r.info["rate"][-1] == pytest.approx(0.2215641935722, rel=1e-8)
+    assert r.rate[-1] == pytest.approx(0.2215641935722, rel=1e-8)

@@ -39,7 +39,7 @@ def test_step_strain_and_cessation_run_on_the_vertex_model():
     vertex = VertexModel(p0=3.6, n_cells=32, seed=0)
     step = StepStrain(0.05, 2.0, n=11, ramp_time=0.05, spacing="linear").run(vertex)
     assert step.time[0] == 0.0 and np.all(step.strain == 0.05)
-    G = np.asarray(step.info["relaxation_modulus"])
+    G = np.asarray(step.relaxation_modulus)
     assert np.all(np.isfinite(G)) and G[0] > 0
     stop = Cessation(1.0, 0.05, 2.0, n=11, spacing="linear").run(vertex)
     assert np.all(np.isfinite(stop.shear_stress)) and stop.time[0] == 0.0

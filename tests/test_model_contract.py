@@ -18,11 +18,18 @@ def test_p0_is_required():
 
 @pytest.mark.parametrize("name,value", [("tau_p", 0.0), ("tau_p", -1), ("beta", 0),
                                         ("p0", -3.0), ("alpha", -0.1), ("C", np.nan),
-                                        ("tau0", -1.0), ("p0_star", "x")])
+                                        ("tau0", -1.0), ("C", np.inf)])
 def test_bad_parameters_name_the_parameter(name, value):
     kwargs = {"p0": 3.7, name: value}
-    with pytest.raises(ValueError, match=name):
+    with pytest.raises(ValueError, match=f"^{name} = .* allowed range"):
         TissueModel(**kwargs)
+
+
+@pytest.mark.parametrize("value", ["3.7", True, np.True_, None, 3.7 + 0j, [3.7]])
+def test_parameters_must_be_real_numbers(value):
+    # issue 8: p0="3.7" was silently accepted and p0=True became 1
+    with pytest.raises(TypeError, match=r"^p0 must be a real number \(0 < p0 < inf\)"):
+        TissueModel(p0=value)
 
 
 def test_unknown_parameter():

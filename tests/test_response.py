@@ -41,7 +41,9 @@ def test_flow_curve_roundtrip_and_dataframe(tmp_path):
     back = rf.load(f.save(tmp_path / "fc.npz"))
     np.testing.assert_array_equal(back.rate, f.rate)
     frame = f.to_dataframe()
-    assert list(frame.columns[:4]) == ["rate", "stress_xx", "stress_xy", "stress_yy"]
+    assert list(frame.columns[:6]) == ["rate", "shear_stress", "first_normal_stress_difference",
+                                       "stress_xx", "stress_xy", "stress_yy"]
+    np.testing.assert_array_equal(frame["viscosity"], f.shear_stress / f.rate)
     assert {"perimeter", "orientation_xy", "fluidity"} <= set(frame.columns)
     np.testing.assert_array_equal(frame["stress_xy"], f.shear_stress)
 

@@ -45,7 +45,7 @@ def test_maxwell_relaxation_modulus(G, lam, g0):
     r = step.run(m, solver=TIGHT)
     t = r.time / lam
     close(step.relaxation_modulus(r), G * np.exp(-t), r)
-    close(r.info["relaxation_modulus"], G * np.exp(-t), r)
+    close(r.relaxation_modulus, G * np.exp(-t), r)
     close(r.normal_stress_difference, G * g0**2 * np.exp(-t), r)
     np.testing.assert_allclose(r.info["step_state"]["orientation"], affine(np.zeros((2, 2)), g0),
                                rtol=1e-13, atol=0)
@@ -200,7 +200,7 @@ def test_grid_and_round_trip(tmp_path):
     np.testing.assert_allclose(lin, np.arange(11) * 10.0)
     r = step.run(TissueModel(p0=3.7))
     again = rf.load(r.save(tmp_path / "step.npz"))
-    np.testing.assert_array_equal(again.info["relaxation_modulus"], step.relaxation_modulus(r))
+    np.testing.assert_array_equal(again.relaxation_modulus, step.relaxation_modulus(r))
     assert again.info["protocol"]["name"] == "StepStrain"
 
 

@@ -8,11 +8,13 @@ per component: ``atol`` is a float or a mapping from variable label (e.g.
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Event", "Solution", "SolverError", "Rosenbrock", "Scipy", "Odeint", "DEFAULT"]
+__all__ = ["Solver", "Event", "Solution", "SolverError", "Rosenbrock", "Scipy", "Odeint",
+           "DEFAULT", "check_solver"]
 
 
 class SolverError(RuntimeError):
@@ -49,6 +51,49 @@ class Solution:
     event: float = np.nan
 
 
+class Solver(ABC):
+    """The solver contract: integrate a compiled system and report what it cost.
+
+    Subclasses are frozen dataclasses of their settings (validated on construction) and
+    implement :meth:`solve` and :meth:`describe`.
+    """
+
+    @abstractmethod
+    def solve(self, system, y0: np.ndarray, c: np.ndarray, s_out: np.ndarray,
+              event: Event | None = None) -> Solution:
+        """Integrate ``system`` from ``y0`` at ``s_out[0]``; states at every ``s_out``.
+
+        Parameters
+        ----------
+        system : CompiledSystem
+            The compiled equations (``rhs``, ``jacobian``, ``stress``, ...).
+        y0 : ndarray, shape (m,)
+            Unknowns at ``s_out[0]``.
+        c : ndarray, shape (k,)
+            Parameter vector.
+        s_out : ndarray, shape (n,)
+            Increasing clock values (strain or time) of the outputs.
+        event : Event, optional
+            Locate the first upward crossing of the shear stress through a level.
+
+        Raises
+        ------
+        SolverError
+            If the integration fails; the message names the clock reached.
+        """
+
+    @abstractmethod
+    def describe(self) -> dict:
+        """Name and tolerances as plain data (recorded in ``Response.info["solver"]``)."""
+
+
+def check_solver(solver) -> None:
+    """``TypeError`` unless ``solver`` is ``None`` or a :class:`Solver`."""
+    if solver is not None and not isinstance(solver, Solver):
+        raise TypeError(f"solver must be a rheoframe Solver (rheoframe.Rosenbrock(), "
+                        f"rheoframe.Scipy(), rheoframe.Odeint()) or None, got {solver!r}")
+
+
 def _atol_vector(atol, labels) -> np.ndarray:
     """Per-unknown absolute tolerances from a float or a ``{label: value}`` mapping."""
     if isinstance(atol, dict):
@@ -70,7 +115,7 @@ def _check_tolerances(rtol: float, atol) -> None:
 
 
 @dataclass(frozen=True)
-class Rosenbrock:
+class Rosenbrock(Solver):
     """Compiled Rosenbrock integrator (the default): RODAS5 or RODAS4.
 
     Parameters
@@ -152,7 +197,7 @@ class _Counted:
 
 
 @dataclass(frozen=True)
-class Scipy:
+class Scipy(Solver):
     """:func:`scipy.integrate.solve_ivp` with the analytic Jacobian (the reference).
 
     Parameters
@@ -202,7 +247,7 @@ class Scipy:
 
 
 @dataclass(frozen=True)
-class Odeint:
+class Odeint(Solver):
     """:func:`scipy.integrate.odeint` (LSODA, Fortran) with the analytic Jacobian."""
 
     rtol: float = 1e-10

@@ -1,0 +1,169 @@
+"""The protocol contract: one base class, one ``run`` signature, one validation, a registry.
+
+Every protocol is a frozen dataclass that subclasses :class:`Protocol`:
+
+- its settings are dataclass fields, each checked by the rule in ``rules`` (from
+  :mod:`rheoframe.validation`) when the protocol is made, so a bad setting fails at once
+  with a ``TypeError``/``ValueError`` naming it and its allowed range;
+- ``run(material, **options)`` drives a :class:`~rheoframe.material.Material` and returns a
+  :class:`~rheoframe.response.Result`; ``options`` go to ``material.respond``;
+- ``to_dict()`` gives plain data (``{"name": "Startup", "rate": 0.001, ...}``) and
+  :meth:`Protocol.from_dict` rebuilds the protocol from it, looked up by name in the
+  registry (:func:`get`, :func:`registry`), so sweep and fit spec files can name protocols.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from abc import ABC, abstractmethod
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any, ClassVar
+
+import numpy as np
+
+from rheoframe.material import Material
+from rheoframe.solvers import SolverError
+
+__all__ = ["Protocol", "get", "registry", "check_material"]
+
+_REGISTRY: dict[str, type[Protocol]] = {}
+
+
+def check_material(protocol: Protocol, material) -> None:
+    """``TypeError`` unless ``material`` implements the material interface."""
+    if not isinstance(material, Material):
+        raise TypeError(f"{type(protocol).__name__}.run: material must be a "
+                        f"rheoframe Material (e.g. rheoframe.models.Maxwell()), got "
+                        f"{material!r} of type {type(material).__name__}")
+
+
+def _plain(value):
+    """A setting as JSON/TOML-ready data."""
+    if isinstance(value, np.ndarray):
+        return [_plain(x) for x in value.tolist()]
+    if isinstance(value, list | tuple):
+        return [_plain(x) for x in value]
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+class Protocol(ABC):
+    """Base class of deformation protocols (subclasses are frozen dataclasses).
+
+    Class attributes
+    ----------------
+    rules : dict of str to rule
+        The check (and coercion) of each setting, e.g. ``{"rate": Real(0)}``; applied in
+        ``__post_init__``.  Cross-setting checks go in :meth:`check`.
+    """
+
+    rules: ClassVar[dict[str, Any]] = {}
+
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        if not cls.__name__.startswith("_"):
+            _REGISTRY[cls.__name__] = cls
+
+    def __post_init__(self) -> None:
+        for name, rule in self.rules.items():
+            object.__setattr__(self, name, rule(name, getattr(self, name)))
+        self.check()
+
+    def check(self) -> None:  # noqa: B027 (a hook with an empty default, not abstract)
+        """Cross-setting checks (``ValueError`` naming the settings); override to add."""
+
+    @abstractmethod
+    def run(self, material: Material, **options):
+        """Drive ``material``; ``options`` go to ``material.respond`` where they apply."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """The protocol as plain data: ``{"name": <class name>, <setting>: <value>, ...}``."""
+        out: dict[str, Any] = {"name": type(self).__name__}
+        for f in dataclasses.fields(self):
+            out[f.name] = _plain(getattr(self, f.name))
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Protocol:
+        """The protocol described by ``data`` (as written by :meth:`to_dict`).
+
+        Called on the base class, ``data["name"]`` picks the subclass from the registry;
+        called on a subclass, ``name`` may be omitted.
+
+        Raises
+        ------
+        TypeError
+            If ``data`` is not a mapping, or names settings the protocol does not have.
+        ValueError
+            If the name is unknown or a setting is out of range.
+        """
+        if not isinstance(data, dict):
+            raise TypeError(f"a protocol description must be a dict, got {data!r}")
+        data = dict(data)
+        name = data.pop("name", None if cls is Protocol else cls.__name__)
+        if name is None:
+            raise ValueError(f"a protocol description needs a 'name', one of "
+                             f"{sorted(_REGISTRY)}")
+        target = get(name)
+        if cls is not Protocol and not issubclass(target, cls):
+            raise ValueError(f"{cls.__name__}.from_dict got a description of {name}")
+        known = {f.name for f in dataclasses.fields(target)}
+        unknown = set(data) - known
+        if unknown:
+            raise TypeError(f"{name} has no setting(s) {sorted(unknown)}; settings are "
+                            f"{sorted(known)}")
+        return target(**data)
+
+    def finish(self, result, *, outputs: dict | None = None, **info):
+        """``result`` (a frozen result) with this protocol recorded: ``protocol`` set to
+        :meth:`to_dict`, ``info["protocol"]`` to the same plus ``info`` (e.g. measured
+        periodicity), and ``outputs`` added as result columns (arrays of the result's length).
+        """
+        described = self.to_dict()
+        changes: dict[str, Any] = {"protocol": described,
+                                   "info": {**result.info, **info,
+                                            "protocol": {**described, **info.pop("protocol",
+                                                                                 {})}}}
+        if outputs:
+            changes["outputs"] = {**result.outputs,
+                                  **{k: np.asarray(v, dtype=float) for k, v in outputs.items()}}
+        return dataclasses.replace(result, **changes)
+
+    @contextmanager
+    def failures(self, material, where: str = "") -> Iterator[None]:
+        """Re-raise a ``SolverError``/``ValueError`` from inside a run with this protocol, its
+        settings, the material and ``where`` (the phase) in front of the message; the type is
+        kept, so callers catch what the material raised."""
+        try:
+            yield
+        except (SolverError, ValueError) as exc:
+            message = str(exc)
+            if message.startswith(type(self).__name__ + "("):
+                raise
+            place = f", {where}" if where else ""
+            try:
+                wrapped = type(exc)(f"{self.describe()} on {material!r}{place}: {message}")
+            except Exception:          # an exception type with another signature
+                raise exc from None
+            raise wrapped from None
+
+    def describe(self) -> str:
+        """``Name(setting=value, ...)`` for messages."""
+        args = ", ".join(f"{k}={v!r}" for k, v in self.to_dict().items() if k != "name")
+        return f"{type(self).__name__}({args})"
+
+
+def get(name: str) -> type[Protocol]:
+    """The protocol class registered under ``name`` (its class name)."""
+    if not isinstance(name, str) or name not in _REGISTRY:
+        raise ValueError(f"unknown protocol {name!r}; protocols are {sorted(_REGISTRY)}")
+    return _REGISTRY[name]
+
+
+def registry() -> dict[str, type[Protocol]]:
+    """Every registered protocol class by name (a copy)."""
+    return dict(_REGISTRY)

@@ -1,0 +1,172 @@
+"""One rule for every user-given number: real and finite, bools and strings refused.
+
+Protocols, model parameters and solvers all check their inputs here, so a bad value gets the
+same kind of error everywhere: ``TypeError`` for a value of the wrong type (a string, a bool,
+``None`` where a number is needed), ``ValueError`` for a number outside its allowed range
+(NaN and inf included), each naming the parameter and the range.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["Real", "Integer", "Choice", "RealArray", "Flag", "real", "interval"]
+
+
+def interval(name: str, lower: float, upper: float, closed: str = "") -> str:
+    """The allowed range as text, e.g. ``"0 < rate < inf"``."""
+    lo = "<=" if closed in ("lower", "both") else "<"
+    hi = "<=" if closed in ("upper", "both") else "<"
+    return f"{lower:g} {lo} {name} {hi} {upper:g}"
+
+
+def _is_real(value) -> bool:
+    if isinstance(value, bool | np.bool_):
+        return False
+    if isinstance(value, np.ndarray):
+        return value.ndim == 0 and value.dtype.kind in "iuf"
+    return isinstance(value, numbers.Real)
+
+
+def real(name: str, value, lower: float = -math.inf, upper: float = math.inf,
+         closed: str = "", allow_inf: bool = False) -> float:
+    """``value`` as a float if it is a real number inside the range.
+
+    Parameters
+    ----------
+    name : str
+        The parameter, for the message.
+    value
+        What the user gave.
+    lower, upper : float
+        Allowed range; open at the ends unless ``closed`` (``"lower"``, ``"upper"``,
+        ``"both"``) says otherwise.
+    allow_inf : bool
+        Whether ``+inf`` is accepted (where it means "forever" or "steady").
+
+    Raises
+    ------
+    TypeError
+        If ``value`` is not a real number (strings, bools, ``None``, complex...).
+    ValueError
+        If it is NaN, infinite (unless allowed) or outside ``[lower, upper]``.
+    """
+    allowed = interval(name, lower, upper, closed)
+    if not _is_real(value):
+        raise TypeError(f"{name} must be a real number ({allowed}), got {value!r} of type "
+                        f"{type(value).__name__}")
+    x = float(value)
+    lo_ok = x >= lower if closed in ("lower", "both") else x > lower
+    hi_ok = x <= upper if closed in ("upper", "both") else x < upper
+    finite = math.isfinite(x) or (allow_inf and x == math.inf)
+    if not (finite and lo_ok and (hi_ok or (allow_inf and x == math.inf))):
+        extra = " or inf" if allow_inf else ""
+        raise ValueError(f"{name} = {value!r} is outside the allowed range {allowed}{extra}")
+    return x
+
+
+@dataclass(frozen=True)
+class Real:
+    """A real, finite number in a range (see :func:`real`); ``optional`` accepts ``None``."""
+
+    lower: float = -math.inf
+    upper: float = math.inf
+    closed: str = ""
+    optional: bool = False
+    allow_inf: bool = False
+
+    def __call__(self, name: str, value):
+        if value is None and self.optional:
+            return None
+        return real(name, value, self.lower, self.upper, self.closed, self.allow_inf)
+
+    def describe(self, name: str) -> str:
+        text = interval(name, self.lower, self.upper, self.closed)
+        return text + (" or None" if self.optional else "")
+
+
+@dataclass(frozen=True)
+class Integer:
+    """An integer ``>= minimum`` (integral floats such as ``201.0`` are accepted)."""
+
+    minimum: int = 0
+    maximum: int | None = None
+
+    def __call__(self, name: str, value) -> int:
+        if not _is_real(value):
+            raise TypeError(f"{name} must be an integer >= {self.minimum}, got {value!r} of "
+                            f"type {type(value).__name__}")
+        if not (math.isfinite(float(value)) and float(value).is_integer()):
+            raise ValueError(f"{name} = {value!r} must be an integer >= {self.minimum}")
+        n = int(value)
+        if n < self.minimum or (self.maximum is not None and n > self.maximum):
+            top = "" if self.maximum is None else f" and <= {self.maximum}"
+            raise ValueError(f"{name} = {value!r} must be an integer >= {self.minimum}{top}")
+        return n
+
+    def describe(self, name: str) -> str:
+        return f"integer {name} >= {self.minimum}"
+
+
+@dataclass(frozen=True)
+class Choice:
+    """One of a fixed set of strings."""
+
+    options: tuple[str, ...]
+
+    def __call__(self, name: str, value) -> str:
+        if not isinstance(value, str):
+            raise TypeError(f"{name} must be one of {self.options}, got {value!r}")
+        if value not in self.options:
+            raise ValueError(f"{name} must be one of {self.options}, got {value!r}")
+        return value
+
+    def describe(self, name: str) -> str:
+        return f"{name} in {self.options}"
+
+
+@dataclass(frozen=True)
+class Flag:
+    """A bool (``True``/``False`` only)."""
+
+    def __call__(self, name: str, value) -> bool:
+        if not isinstance(value, bool | np.bool_):
+            raise TypeError(f"{name} must be True or False, got {value!r}")
+        return bool(value)
+
+    def describe(self, name: str) -> str:
+        return f"{name} True or False"
+
+
+@dataclass(frozen=True)
+class RealArray:
+    """A non-empty 1-D array of real numbers, each in a range (a read-only float copy)."""
+
+    lower: float = -math.inf
+    upper: float = math.inf
+    closed: str = ""
+
+    def __call__(self, name: str, value) -> np.ndarray:
+        if isinstance(value, str | bytes) or not isinstance(value, Sequence | np.ndarray):
+            if _is_real(value):
+                value = [value]
+            else:
+                raise TypeError(f"{name} must be a 1-D sequence of real numbers, got "
+                                f"{value!r}")
+        items = list(np.asarray(value, dtype=object).ravel()) if np.ndim(value) else []
+        if np.ndim(value) != 1 or not items:
+            raise ValueError(f"{name} must be a non-empty 1-D sequence of numbers "
+                             f"({interval(name + '[i]', self.lower, self.upper, self.closed)}),"
+                             f" got {value!r}")
+        out = np.array([real(f"{name}[{i}]", x, self.lower, self.upper, self.closed)
+                        for i, x in enumerate(items)])
+        out.setflags(write=False)
+        return out
+
+    def describe(self, name: str) -> str:
+        return "non-empty 1-D: " + interval(name + "[i]", self.lower, self.upper, self.closed)

@@ -1,0 +1,214 @@
+"""Issue 8 items 5-8: no silent NaN or empty results, one input rule, failures that name the
+protocol, and damaged result files that say so (regression tests of the reported cases)."""
+
+import zipfile
+
+import numpy as np
+import pytest
+
+import rheoframe as rf
+from rheoframe.models import FluidityMaxwell, Maxwell, TissueModel
+
+P = rf.protocols
+
+
+# --- item 5: silent NaN and empty results ---------------------------------------------------
+
+@pytest.mark.parametrize("model", [TissueModel(p0=3.7), FluidityMaxwell(), Maxwell()],
+                         ids=["tissue", "fluidity", "maxwell"])
+def test_unrepresentable_flow_curve_raises_naming_the_rate(model):
+    with pytest.raises(ValueError, match=r"rate.*1e\+300"):
+        P.FlowCurve(rates=[1e-300, 1e300]).run(model)
+
+
+def test_tiny_rates_give_finite_flow_curves():
+    # the representable end of the reported case is fine, and on the closed form
+    r = P.FlowCurve(rates=[1e-300, 1e-9]).run(FluidityMaxwell(beta=2.0, tau0=1.0))
+    assert np.all(np.isfinite(r.stress))
+    np.testing.assert_allclose(r.shear_stress, (1 + r.rate / 2) / 2, rtol=1e-15)
+
+
+@pytest.mark.parametrize("make", [
+    lambda: P.FrequencySweep([]), lambda: P.AmplitudeSweep([]), lambda: P.FlowCurve([]),
+    lambda: P.ExtensionalFlowCurve(np.array([])), lambda: P.FrequencySweep([[1.0, 2.0]])])
+def test_empty_sweeps_are_refused(make):
+    with pytest.raises(ValueError, match=r"^(frequencies|amplitudes|rates) must be a non-empty"):
+        make()
+
+
+# --- item 6: one rule: real finite numbers only, bools refused ------------------------------
+
+BAD_TYPES = ["1e-3", True, None, 1j, object()]
+
+
+@pytest.mark.parametrize("value", BAD_TYPES, ids=repr)
+@pytest.mark.parametrize("make, name", [
+    (lambda v: P.Startup(rate=v, strain=1.0), "rate"),
+    (lambda v: P.Startup(rate=1.0, strain=v), "strain"),
+    (lambda v: P.Oscillatory(amplitude=v, frequency=1.0), "amplitude"),
+    (lambda v: P.Creep(stress=v, duration=1.0), "stress"),
+    (lambda v: P.StepStrain(amplitude=0.1, duration=v), "duration"),
+    (lambda v: P.Cessation(rate=v, strain_before=1.0, duration=1.0), "rate"),
+    (lambda v: P.PlanarExtension(rate=v, strain=1.0), "rate"),
+    (lambda v: P.FlowCurve(rates=[1.0, v]), r"rates\[1\]"),
+    (lambda v: P.FrequencySweep([1.0], amplitude=v), "amplitude"),
+    (lambda v: Maxwell(modulus=v), "modulus"),
+    (lambda v: TissueModel(p0=v), "p0"),
+    (lambda v: rf.ShearStress(v), "stress"),
+])
+def test_non_numbers_are_type_errors_naming_the_parameter(make, name, value):
+    with pytest.raises(TypeError, match=rf"^{name} must be a real number \(.*<.*\)"):
+        make(value)
+
+
+@pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf, 0.0, -1.0])
+@pytest.mark.parametrize("make, name", [
+    (lambda v: P.Startup(rate=v, strain=1.0), "rate"),
+    (lambda v: P.Oscillatory(amplitude=1.0, frequency=v), "frequency"),
+    (lambda v: P.FrequencySweep([v]), r"frequencies\[0\]"),
+    (lambda v: Maxwell(relaxation_time=v), "relaxation_time"),
+])
+def test_out_of_range_numbers_are_value_errors_naming_the_range(make, name, value):
+    with pytest.raises(ValueError, match=rf"^{name} = .* outside the allowed range 0 < "):
+        make(value)
+
+
+@pytest.mark.parametrize("value", [True, "201", 2.5, np.nan])
+def test_counts_must_be_integers(value):
+    error = TypeError if isinstance(value, bool | str) else ValueError
+    with pytest.raises(error, match="^n"):
+        P.Startup(rate=1.0, strain=1.0, n=value)
+
+
+def test_numpy_numbers_are_accepted():
+    s = P.Startup(rate=np.float32(0.5), strain=np.int64(2), n=np.int64(5))
+    assert type(s.rate) is float and s.rate == 0.5 and type(s.n) is int
+    assert Maxwell(modulus=np.float64(2.0)).modulus == 2.0
+
+
+def test_not_a_material_is_a_type_error_for_every_protocol():
+    for name, cls in P.registry().items():
+        protocol = cls.from_dict({"name": name, **EXAMPLES[name]})
+        with pytest.raises(TypeError, match=rf"^{name}\.run: material must be a rheoframe "
+                                            r"Material.*'not a model'"):
+            protocol.run("not a model")
+
+
+EXAMPLES = {"Startup": {"rate": 1.0, "strain": 1.0}, "FlowCurve": {"rates": [1.0]},
+            "ExtensionalFlowCurve": {"rates": [0.1]},
+            "Oscillatory": {"amplitude": 0.1, "frequency": 1.0},
+            "FrequencySweep": {"frequencies": [1.0]}, "AmplitudeSweep": {"amplitudes": [0.1]},
+            "StepStrain": {"amplitude": 0.1, "duration": 1.0},
+            "Cessation": {"rate": 1.0, "strain_before": 1.0, "duration": 1.0},
+            "Creep": {"stress": 0.1, "duration": 1.0},
+            "PlanarExtension": {"rate": 0.1, "strain": 1.0}}
+
+
+@pytest.mark.parametrize("solver", ["rk45", "Radau", 1e-6, {"rtol": 1e-6}])
+def test_a_bad_solver_is_a_type_error_naming_it(solver):
+    with pytest.raises(TypeError, match="^solver must be a rheoframe Solver"):
+        P.Startup(rate=1.0, strain=1.0, n=3).run(Maxwell(), solver=solver)
+
+
+def test_unknown_respond_options_are_refused():
+    with pytest.raises(TypeError, match=r"unexpected option\(s\) \['tolerance'\]"):
+        Maxwell().respond(rf.Flow.simple_shear(1.0), [0.0, 1.0], tolerance=1e-3)
+
+
+# --- item 7: failures name the protocol, its parameters and where ---------------------------
+
+def test_high_frequency_failure_names_protocol_parameters_and_period():
+    # reported: blamed an "initial perimeter" the user never set
+    with pytest.raises(rf.SolverError) as info:
+        P.Oscillatory(amplitude=1.0, frequency=1e6).run(TissueModel(p0=3.7))
+    message = str(info.value)
+    assert message.startswith("Oscillatory(amplitude=1.0, frequency=1000000.0, ")
+    assert "TissueModel(" in message and "period " in message and "t = " in message
+    assert "state reached by integration" in message
+
+
+def test_phase_failures_name_the_phase():
+    with pytest.raises(rf.SolverError, match=r"^Cessation\(rate=0\.1, .*shear before the stop"):
+        P.Cessation(0.1, 10.0, 1.0).run(TissueModel(p0=3.7),
+                                        solver=rf.Rosenbrock(max_steps=2))
+    with pytest.raises(rf.SolverError, match=r"^StepStrain\(amplitude=0\.5, .*, ramp: "):
+        P.StepStrain(0.5, 1.0, ramp_time=1.0).run(TissueModel(p0=3.7),
+                                                  solver=rf.Rosenbrock(max_steps=2))
+
+
+# --- item 8: damaged result files -------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def saved(tmp_path_factory):
+    path = tmp_path_factory.mktemp("results") / "good.npz"
+    P.Startup(rate=1.0, strain=1.0, n=5).run(Maxwell()).save(path)
+    return path
+
+
+def damaged_files(saved, tmp_path):
+    data = saved.read_bytes()
+    files = {
+        "empty": b"",
+        "truncated": data[: len(data) // 2],
+        "truncated_tail": data[:-30],
+        "random": np.random.default_rng(0).bytes(4096),
+        "text": b"time,stress\n0,1\n",
+        "zip_garbage": b"PK\x03\x04" + b"\x00" * 200,
+    }
+    out = {}
+    for name, content in files.items():
+        path = tmp_path / f"{name}.npz"
+        path.write_bytes(content)
+        out[name] = path
+    objects = tmp_path / "objects.npy"
+    np.save(objects, np.array([{"a": 1}], dtype=object), allow_pickle=True)
+    out["object_npy"] = objects
+    foreign = tmp_path / "foreign.npz"
+    np.savez(foreign, x=np.arange(3))
+    out["foreign_npz"] = foreign
+    bare = tmp_path / "bare.npy"
+    np.save(bare, np.arange(3))
+    out["bare_npy"] = bare
+    obj = tmp_path / "object.npz"
+    np.savez(obj, header=np.array([{"a": 1}], dtype=object))
+    out["object_header"] = obj
+    # a member of a good archive flipped: the zip CRC or zlib stream breaks on read
+    flipped = tmp_path / "flipped.npz"
+    with zipfile.ZipFile(saved) as zin, zipfile.ZipFile(flipped, "w") as zout:
+        for item in zin.infolist():
+            body = zin.read(item.filename)
+            if item.filename == "stress.npy":
+                body = body[:-8]
+            zout.writestr(item, body)
+    out["member_short"] = flipped
+    bad_header = tmp_path / "bad_header.npz"
+    np.savez(bad_header, header=np.frombuffer(b"{not json", dtype=np.uint8))
+    out["bad_header"] = bad_header
+    other_format = tmp_path / "other_format.npz"
+    np.savez(other_format, header=np.frombuffer(b'{"format": "x"}', dtype=np.uint8))
+    out["other_format"] = other_format
+    return out
+
+
+def test_damaged_files_raise_a_clear_error_naming_the_file(saved, tmp_path):
+    for name, path in damaged_files(saved, tmp_path).items():
+        with pytest.raises(rf.ResultFileError) as info:
+            rf.load(path)
+        message = str(info.value)
+        assert message.startswith(str(path)), name
+        assert "not a readable rheoframe result file" in message, name
+        assert "pickle" not in message[len(str(path)):].lower(), name
+        error = info.value      # no chained numpy/zipfile traceback behind it
+        assert error.__cause__ is None, name
+        assert error.__context__ is None or error.__suppress_context__, name
+
+
+def test_result_file_error_is_a_value_error_and_missing_files_say_so(tmp_path):
+    assert issubclass(rf.ResultFileError, ValueError)
+    with pytest.raises(FileNotFoundError, match="no such result file"):
+        rf.load(tmp_path / "absent.npz")
+
+
+def test_a_good_file_still_loads(saved):
+    r = rf.load(saved)
+    assert isinstance(r, rf.Response) and r.protocol["name"] == "Startup"
