@@ -18,11 +18,13 @@ from typing import Any
 import numpy as np
 
 from rheoframe.flow import Flow
+from rheoframe.layout import StateLayout
 from rheoframe.response import Response, Result
 from rheoframe.solvers import Rosenbrock, SolverError
 from rheoframe.validation import Choice, Integer, Real, RealArray
 
 from .base import Protocol, check_material
+from .step_strain import last_state
 
 __all__ = ["Oscillatory", "OscillatoryResult", "FrequencySweep", "AmplitudeSweep",
            "SweepResult"]
@@ -167,26 +169,6 @@ class OscillatoryResult(Result):
                    meta["periodicity"], meta["periods"], meta.get("protocol"))
 
 
-def _state_vector(fields: dict, index: int) -> np.ndarray:
-    parts = []
-    for v in fields.values():
-        x = v[index]
-        parts.append([x] if np.ndim(x) == 0 else [x[0, 0], x[0, 1], x[1, 1]])
-    return np.concatenate(parts).astype(float)
-
-
-def _state_dict(template: dict, x: np.ndarray) -> dict:
-    out, k = {}, 0
-    for name, v in template.items():
-        if np.ndim(v[0]) == 0:
-            out[name] = float(x[k])
-            k += 1
-        else:
-            out[name] = np.array([[x[k], x[k + 1]], [x[k + 1], x[k + 2]]])
-            k += 3
-    return out
-
-
 @dataclass(frozen=True)
 class Oscillatory(Protocol):
     """Oscillatory shear ``gamma = amplitude sin(frequency t)`` until periodic.
@@ -251,13 +233,13 @@ class Oscillatory(Protocol):
         An accelerator only: returns the best iterate (the residual may stall at the
         integrator's accuracy); :meth:`run` verifies periodicity.
         """
-        template = {name: [v] for name, v in state.items()}
-        x = _state_vector(template, 0)
+        layout = StateLayout.of_state(state)
+        x = layout.pack(state)
         free = np.flatnonzero(x != 0.0)          # identically-zero components stay zero
         periods, best, best_norm = 0, None, np.inf
         for _ in range(8):
-            r = self._period(material, _state_dict(template, x), k, 2, options)
-            px = _state_vector(r.fields, -1)
+            r = self._period(material, layout.unpack(x), k, 2, options)
+            px = layout.pack(last_state(r))
             periods += 1
             norm = np.max(np.abs(px - x)[free] / (np.abs(x[free]) + 1e-12))
             if norm < best_norm:
@@ -269,12 +251,12 @@ class Oscillatory(Protocol):
                 dx = 1e-6 * max(abs(x[j]), 1e-3)
                 xp = x.copy()
                 xp[j] += dx
-                rp = self._period(material, _state_dict(template, xp), k, 2, options)
-                J[:, col] = (_state_vector(rp.fields, -1)[free] - px[free]) / dx
+                rp = self._period(material, layout.unpack(xp), k, 2, options)
+                J[:, col] = (layout.pack(last_state(rp))[free] - px[free]) / dx
                 periods += 1
             x = x.copy()
             x[free] += np.linalg.solve(J - np.eye(free.size), -(px - x)[free])
-        return _state_dict(template, best), periods
+        return layout.unpack(best), periods
 
     def _not_periodic(self, material, periods: int, change: float) -> SolverError:
         return SolverError(f"{self.describe()} on {material!r}: not periodic after "
@@ -324,11 +306,11 @@ class Oscillatory(Protocol):
             options["solver"] = _SHOOTING_SOLVER
         r = self._period(material, None, 0, 2, options)
         k, periods = 1, 1
-        state = {name: v[-1] for name, v in r.fields.items()}
+        state = last_state(r)
         if self.method == "shooting":
             for k in range(1, self.cycles):
                 r = self._period(material, state, k, 2, options)
-                state = {name: v[-1] for name, v in r.fields.items()}
+                state = last_state(r)
             k = self.cycles
             periods = k
             state, used = self._shoot(material, state, k, options)
@@ -339,7 +321,7 @@ class Oscillatory(Protocol):
         first = self._period(material, state, k, n, options)
         periods += 1
         while True:
-            state = {name: v[-1] for name, v in first.fields.items()}
+            state = last_state(first)
             second = self._period(material, state, k + 1, n, options)
             periods += 1
             scale = np.abs(second.shear_stress).max()

@@ -14,12 +14,13 @@ from __future__ import annotations
 
 import importlib
 
+from .events import Crossing
 from .fields import Parameter, Scalar, SymmetricTensor
 from .flow import Flow, FlowHistory, ShearStress
 from .material import Capabilities, Material, NotSupported, SteadyState
 from .model import ConstitutiveModel
 from .response import FlowCurveResponse, Response, Result, ResultFileError, load
-from .solvers import Odeint, Rosenbrock, Scipy, Solver, SolverError
+from .solvers import Event, Odeint, Rosenbrock, Scipy, Solver, SolverError
 
 __version__ = "0.1.0"
 
@@ -28,7 +29,8 @@ _PLUGINS = ("models", "protocols")
 __all__ = ["models", "protocols", "Flow", "FlowHistory", "ShearStress", "Material",
            "Capabilities", "NotSupported", "SteadyState", "ConstitutiveModel", "Result",
            "Response", "FlowCurveResponse", "ResultFileError", "load", "Scalar",
-           "SymmetricTensor", "Parameter", "Solver", "Rosenbrock", "Scipy", "Odeint",
+           "SymmetricTensor", "Parameter", "Crossing", "Event", "Solver", "Rosenbrock", "Scipy",
+           "Odeint",
            "SolverError"]
 
 

@@ -10,9 +10,10 @@ the constraint gives the index-1 system's hidden condition
 a scalar root per branch ``gd >= 0`` and ``gd <= 0``, on which ``g`` is affine in the
 models shipped here (then the first secant step is exact), polished by secant steps and a
 bracketing (Brent) fallback otherwise.  The reduced ODE ``y' = f(y, gd(y))``, with the strain
-``gamma' = gd`` appended, is integrated by scipy's LSODA (or Radau) with a chain-rule
-Jacobian.  (LSODA: a few thousand evaluations per run; scipy's Radau stalls at small steps in
-the approach to steady flow at rtol 1e-10, ten times the cost or more.)
+``gamma' = gd`` appended, is integrated by scipy's LSODA (or Radau), through the solver
+layer's :meth:`rheoframe.solvers.Scipy.integrate`, with a chain-rule Jacobian.  (LSODA: a
+few thousand evaluations per run; scipy's Radau stalls at small steps in the approach to
+steady flow at rtol 1e-10, ten times the cost or more.)
 
 The reduction conserves ``Sigma_xy`` exactly, so only integration error makes it drift; a
 Baumgarte term removes that drift, ``g(y, gd) = -k (Sigma_xy(y) - S0)``: the residual decays
@@ -27,7 +28,6 @@ method on the step map.
 from __future__ import annotations
 
 import numpy as np
-from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from .codegen import parameter_vector
@@ -35,7 +35,7 @@ from .flow import Flow
 from .integrate import check_times, system_for, to_fields, to_unknowns
 from .model import ConstitutiveModel
 from .response import Response
-from .solvers import SolverError
+from .solvers import Scipy, SolverError
 from .step import instantaneous_step
 
 __all__ = ["CreepError", "step_for_stress", "constrained_rate", "creep"]
@@ -309,22 +309,27 @@ def creep(model: ConstitutiveModel, stress: float, times, *, rtol: float = 1e-10
     m = system.size
     size = np.abs(y0)
     atol = 1e-3 * rtol * np.where(size > 0, size, size.max())
-    sol = solve_ivp(reduced.rhs, (0.0, times[-1]), y0, method=method, t_eval=times,
-                    rtol=rtol, atol=atol, jac=reduced.jacobian)
-    if sol.status != 0 or not np.all(np.isfinite(sol.y)):
-        raise CreepError(f"{who}: the integration failed at t = {sol.t[-1]:.6g}: "
-                         f"{sol.message}")
-    Y = np.ascontiguousarray(sol.y[:m].T)
+    try:
+        sol = Scipy(method, rtol=rtol).integrate(reduced.rhs, y0, times, jac=reduced.jacobian,
+                                                 atol=atol)
+    except CreepError:
+        raise
+    except SolverError as exc:
+        raise CreepError(f"{who}: the integration failed: {exc}") from None
+    if not np.all(np.isfinite(sol.y)):
+        reached = times[np.isfinite(sol.y).all(axis=1)]
+        raise CreepError(f"{who}: the integration failed after t = "
+                         f"{reached[-1] if reached.size else 0.0:.6g}: non-finite state")
+    Y = np.ascontiguousarray(sol.y[:, :m])
     reduced.previous = 0.0
-    rates = np.array([reduced.rate(t, y) for t, y in zip(times, sol.y.T, strict=True)])
+    rates = np.array([reduced.rate(t, y) for t, y in zip(times, sol.y, strict=True)])
     out = np.empty((times.size, 2, 2))
     system.stress_history(Y, reduced.c, out)
-    strain = sol.y[m]
+    strain = sol.y[:, m]
     info = {"step_strain": g0, "stress": stress,
             "constraint_error": float(np.max(np.abs(out[:, 0, 1] - stress)) / stress),
             "baumgarte": reduced.k, "solver": f"scipy {method} rtol={rtol:g}",
-            "stats": {"rhs_evaluations": int(sol.nfev), "jacobian_evaluations": int(sol.njev),
-                      "lu_decompositions": int(sol.nlu)},
+            "stats": sol.stats,
             "clock": "time", "variables": system.labels() + ["strain"]}
     return Response(stress=out, fields=to_fields(model, system, Y, params, 1.0),
                     parameters=params, model=type(model).__name__,

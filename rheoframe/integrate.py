@@ -3,8 +3,11 @@
 The integrated unknowns are those of the derived system: ``p - p0``, the unpruned tensor
 components and, at constant rate ``> 0``, ``a / rate`` against strain ``s = rate t``; at
 zero, negative or harmonic rates the clock is time (and time itself a state for harmonic
-rates).  This module maps the physical initial state onto the unknowns and the solution
-back onto the named fields.
+rates).  The physical state maps onto the unknowns and back through the system's
+:class:`~rheoframe.layout.StateLayout` (:func:`layout_for`).
+
+Memo tables are explicit and bounded (:mod:`rheoframe.memo`): validated rest states by model
+(:data:`REST_STATES`) and layouts by compiled system (:data:`LAYOUTS`).
 """
 
 from __future__ import annotations
@@ -12,13 +15,21 @@ from __future__ import annotations
 import numpy as np
 
 from .codegen import compiled_system, parameter_vector
+from .events import crossings, solver_events
 from .flow import Flow, FlowHistory
+from .layout import StateLayout
+from .memo import BoundedMemo
 from .response import Response
-from .solvers import DEFAULT, Event, SolverError
+from .solvers import DEFAULT, SolverError
 from .unknowns import COMPONENTS as _COMPONENTS
 
 __all__ = ["integrate", "integrate_history", "initial_state", "system_for", "check_times",
-           "to_unknowns", "to_fields"]
+           "to_unknowns", "to_fields", "layout_for", "REST_STATES", "LAYOUTS"]
+
+#: Validated rest states by model (models are immutable and hash by class and values).
+REST_STATES = BoundedMemo("validated rest states", 256)
+#: State layouts by (model class, compiled system key).
+LAYOUTS = BoundedMemo("state layouts", 512)
 
 
 def check_times(times) -> np.ndarray:
@@ -34,13 +45,9 @@ def check_times(times) -> np.ndarray:
 
 def initial_state(model, initial: dict | None) -> dict:
     """The model's rest state updated with ``initial``, validated (the validated rest state
-    of an immutable model is computed once)."""
+    of an immutable model is remembered in :data:`REST_STATES`; treat it as read-only)."""
     if not initial:
-        cached = model.__dict__.get("_rest_state")
-        if cached is None:
-            cached = _validated(model, dict(model.rest_state()))
-            model.__dict__["_rest_state"] = cached
-        return cached
+        return REST_STATES.get(model, lambda: _validated(model, dict(model.rest_state())))
     return _validated(model, {**model.rest_state(), **initial})
 
 
@@ -73,54 +80,31 @@ def system_for(model, flow: Flow, state: dict, clock: str | None = None):
     """The compiled system for ``model`` under ``flow`` from ``state`` (prunes zeros)."""
     clock = clock or clock_for(flow)
     waveform = "constant" if flow.frequency is None else "harmonic"
-    rest = state is model.__dict__.get("_rest_state")
-    memo = model.__dict__.setdefault("_systems", {}) if rest else {}
-    key = (flow.shape, clock, waveform)
-    if key not in memo:
-        zero = frozenset(
-            f"{name}_{comp}" for name, spec in type(model)._field_specs.items()
-            if spec.rank == 2 for comp, (i, j) in _COMPONENTS.items()
-            if state[name][i, j] == 0.0)
-        memo[key] = compiled_system(type(model), flow, clock, zero, waveform)
-    return memo[key]
+    zero = frozenset(
+        f"{name}_{comp}" for name, spec in type(model)._field_specs.items()
+        if spec.rank == 2 for comp, (i, j) in _COMPONENTS.items()
+        if state[name][i, j] == 0.0)
+    return compiled_system(type(model), flow, clock, zero, waveform)
+
+
+def layout_for(model_cls: type | None, system) -> StateLayout:
+    """The :class:`~rheoframe.layout.StateLayout` of a compiled system of ``model_cls``
+    (``None``: a layout that only packs, knowing no fields beyond the system's)."""
+    specs = {} if model_cls is None else model_cls._field_specs
+    ranks = {name: spec.rank for name, spec in specs.items()}
+    return LAYOUTS.get((model_cls, system.key),
+                       lambda: StateLayout.of(system.variables, ranks))
 
 
 def to_unknowns(system, state: dict, parameters: dict, rate: float,
                 time: float = 0.0) -> np.ndarray:
     """The unknowns ``y`` (shape ``(m,)``) of ``system`` for a physical ``state``."""
-    y0 = np.empty(system.size)
-    for k, v in enumerate(system.variables):
-        if v["field"] == "time":
-            y0[k] = time
-            continue
-        value = state[v["field"]]
-        if v["component"] is not None:
-            y0[k] = value[_COMPONENTS[v["component"]]]
-        else:
-            ref = parameters[v["reference"]] if v["reference"] else 0.0
-            y0[k] = (float(value) - ref) / rate ** v["rate_power"]
-    return y0
+    return layout_for(None, system).pack(state, parameters, rate, time)
 
 
 def to_fields(model, system, Y: np.ndarray, parameters: dict, rate: float) -> dict:
     """Named fields (scalars ``(n,)``, tensors ``(n, 2, 2)``) from unknowns ``Y`` ``(n, m)``."""
-    n = Y.shape[0]
-    fields = {}
-    for name, spec in type(model)._field_specs.items():
-        fields[name] = np.zeros((n, 2, 2)) if spec.rank == 2 else np.zeros(n)
-    for k, v in enumerate(system.variables):
-        if v["field"] == "time":
-            continue
-        if v["component"] is not None:
-            fields[v["field"]][:, _COMPONENTS[v["component"]][0],
-                               _COMPONENTS[v["component"]][1]] = Y[:, k]
-        else:
-            ref = parameters[v["reference"]] if v["reference"] else 0.0
-            fields[v["field"]] = ref + rate ** v["rate_power"] * Y[:, k]
-    for name, spec in type(model)._field_specs.items():
-        if spec.rank == 2:
-            fields[name][:, 1, 0] = fields[name][:, 0, 1]
-    return fields
+    return layout_for(type(model), system).unpack(Y, parameters, rate)
 
 
 def integrate(model, flow: Flow, times, *, solver=None, initial=None, events=None,
@@ -128,20 +112,17 @@ def integrate(model, flow: Flow, times, *, solver=None, initial=None, events=Non
     """Integrate ``model`` under ``flow`` (see :meth:`ConstitutiveModel.respond`)."""
     times = check_times(times)
     solver = DEFAULT if solver is None else solver
-    event = None
-    if events:
-        unknown = set(events) - {"shear_stress"}
-        if unknown:
-            raise ValueError(f"unknown events {sorted(unknown)}; supported: ['shear_stress']")
-        event = Event(float(events["shear_stress"]), bool(stop_at_event))
+    found = crossings(events, stop_at_event)
     state = initial_state(model, initial)
     system = system_for(model, flow, state)
+    layout = layout_for(type(model), system)
     params = model.parameters
     c = parameter_vector(system, params, flow)
-    y0 = to_unknowns(system, state, params, flow.rate, times[0])
+    y0 = layout.pack(state, params, flow.rate, times[0])
     clock = times * flow.rate if system.clock == "strain" else times
+    targets = solver_events(found, system, layout, c, params, flow)
     try:
-        sol = solver.solve(system, y0, c, clock, event)
+        sol = solver.solve(system, y0, c, clock, targets or None)
     except SolverError as exc:
         raise SolverError(f"{model!r} under {flow.kind} at rate {flow.rate:g}: {exc}") from None
     stress = np.empty((times.size, 2, 2))
@@ -149,12 +130,15 @@ def integrate(model, flow: Flow, times, *, solver=None, initial=None, events=Non
     info = {"solver": solver.describe(), "stats": sol.stats, "clock": system.clock,
             "variables": system.labels(),
             "pruned": [f"{v['field']}_{v['component']}" for v in system.pruned]}
-    if event is not None:
-        at = sol.event / flow.rate if system.clock == "strain" else sol.event
-        info["events"] = {"shear_stress": {"level": event.level, "time": float(at),
-                                           "strain": float(flow.strain(at)),
-                                           "terminal": event.terminal}}
-    return Response(stress=stress, fields=to_fields(model, system, sol.y, params, flow.rate),
+    if found:
+        info["events"] = {}
+        for crossing, at in zip(found, sol.events, strict=True):
+            time = at / flow.rate if system.clock == "strain" else at
+            info["events"][crossing.name] = {
+                "level": crossing.level, "direction": crossing.direction,
+                "time": float(time), "strain": float(flow.strain(time)),
+                "terminal": crossing.terminal}
+    return Response(stress=stress, fields=layout.unpack(sol.y, params, flow.rate),
                     parameters=params, model=type(model).__name__, flow=flow.to_dict(),
                     info=info, time=times, strain=flow.strain(times))
 

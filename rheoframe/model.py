@@ -163,12 +163,15 @@ class ConstitutiveModel(Material):
         initial : dict, optional
             Initial state by field name (default: :meth:`rest_state`); validated by
             :meth:`check_initial`.
-        events : dict, optional
-            ``{"shear_stress": level}`` locates the first strain at which the shear stress
-            rises through ``level``; reported in ``Response.info["events"]``.
+        events : dict, Crossing or sequence of Crossing, optional
+            Crossings to locate (:class:`~rheoframe.events.Crossing`: any field, tensor
+            component, stress column, the strain or the time, or a function of the state,
+            through a level, up, down or either way); ``{"shear_stress": level}`` is the
+            upward crossing of the shear stress.  Reported in ``Response.info["events"]``
+            by name (``time``, ``strain``, nan if never).
         stop_at_event : bool
-            Stop integrating at the event (later outputs are nan): skips work a run that
-            only wants the event does not need.
+            With the dict form: stop integrating at the events (later outputs are nan),
+            which skips work a run that only wants the event does not need.
         """
         from .integrate import integrate, integrate_history
         from .solvers import check_solver

@@ -14,7 +14,8 @@ with sympy, and integrates ``dy/ds = F(y)`` over ``[0, strain]``.  What survives
 the kinematics; what relaxes at a finite rate drops out.  For the tissue model, for instance,
 ``c = sigma + I`` maps affinely (``c -> F c F^T``), ``p`` grows by the strain and ``a`` tends
 to ``(2 beta / tau0)(1 - exp(-strain))``.  The relaxation terms being gone, the limit system
-is not stiff; it is integrated with DOP853 at ``rtol = 1e-12``.
+is not stiff; it is integrated with DOP853 at ``rtol = 1e-12`` (through
+:meth:`rheoframe.solvers.Scipy.integrate`).
 
 Only continuum models (:class:`~rheoframe.model.ConstitutiveModel`) have a symbolic law to
 take the limit of; for any other material impose the step as a fast ramp.  The derived limit
@@ -34,8 +35,10 @@ import numpy as np
 from .codegen import _key, cache_dir, load_module, write_atomic
 from .flow import SIMPLE_SHEAR
 from .integrate import initial_state
+from .layout import StateLayout
 from .model import ConstitutiveModel
-from .unknowns import COMPONENTS, Variable
+from .solvers import Scipy, SolverError
+from .unknowns import Variable
 
 __all__ = ["StepSystem", "step_system", "instantaneous_step"]
 
@@ -132,28 +135,9 @@ def _limit_source(model_cls: type, shape: tuple) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _unknowns(system: StepSystem, state: dict, parameters: dict) -> np.ndarray:
-    y = np.empty(len(system.variables))
-    for k, v in enumerate(system.variables):
-        value = state[v.field]
-        if v.component is not None:
-            y[k] = value[COMPONENTS[v.component]]
-        else:
-            y[k] = float(value) - (parameters[v.reference] if v.reference else 0.0)
-    return y
-
-
-def _fields(model: ConstitutiveModel, system: StepSystem, y: np.ndarray) -> dict:
-    parameters = model.parameters
-    fields = {name: np.zeros((2, 2)) for name, spec in type(model)._field_specs.items()
-              if spec.rank == 2}
-    for k, v in enumerate(system.variables):
-        if v.component is not None:
-            i, j = COMPONENTS[v.component]
-            fields[v.field][i, j] = fields[v.field][j, i] = y[k]
-        else:
-            fields[v.field] = float(y[k] + (parameters[v.reference] if v.reference else 0.0))
-    return fields
+def _layout(model: ConstitutiveModel, system: StepSystem) -> StateLayout:
+    ranks = {name: spec.rank for name, spec in type(model)._field_specs.items()}
+    return StateLayout(system.variables, ranks)
 
 
 def instantaneous_step(model: ConstitutiveModel, strain: float, *,
@@ -193,12 +177,11 @@ def instantaneous_step(model: ConstitutiveModel, strain: float, *,
                         f"instantaneous-step limit of; impose the step as a finite ramp")
     if not (np.isfinite(strain) and strain > 0):
         raise ValueError(f"strain = {strain!r} must be a finite number > 0")
-    from scipy.integrate import solve_ivp
-
     system = step_system(type(model), shape)
     parameters = model.parameters
     c = np.array([parameters[k] for k in system.parameters])
-    y0 = _unknowns(system, initial_state(model, initial), parameters)
+    layout = _layout(model, system)
+    y0 = layout.pack(initial_state(model, initial), parameters)
     with np.errstate(divide="ignore", invalid="ignore"):
         slope = system.function(y0, c)
     if not np.all(np.isfinite(slope)):
@@ -207,9 +190,13 @@ def instantaneous_step(model: ConstitutiveModel, strain: float, *,
         raise ValueError(f"{model!r}: d {', '.join(bad)} / d strain diverges as the rate "
                          f"grows at these parameters; no instantaneous step, impose a finite "
                          f"ramp instead")
-    sol = solve_ivp(lambda s, y: system.function(y, c), (0.0, float(strain)), y0,
-                    method="DOP853", rtol=RTOL, atol=ATOL)
-    if not (sol.success and np.all(np.isfinite(sol.y[:, -1]))):
-        raise ValueError(f"{model!r}: the instantaneous step of strain {strain:g} failed at "
-                         f"strain {sol.t[-1]:.6g}: {sol.message}")
-    return _fields(model, system, sol.y[:, -1])
+    try:
+        end = Scipy("DOP853", rtol=RTOL, atol=ATOL).integrate(
+            lambda s, y: system.function(y, c), y0, np.array([0.0, float(strain)])).y[-1]
+    except SolverError as exc:
+        raise ValueError(f"{model!r}: the instantaneous step of strain {strain:g} failed: "
+                         f"{exc}") from None
+    if not np.all(np.isfinite(end)):
+        raise ValueError(f"{model!r}: the instantaneous step of strain {strain:g} is not "
+                         f"finite")
+    return layout.unpack(end, parameters)

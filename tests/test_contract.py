@@ -46,7 +46,8 @@ def results():
 def test_every_exported_protocol_is_registered_and_covered():
     exported = {n for n in P.__all__ if isinstance(getattr(P, n), type)
                 and issubclass(getattr(P, n), Protocol) and getattr(P, n) is not Protocol}
-    assert exported == set(P.registry()) == set(CASES)
+    shipped = {n for n, c in P.registry().items() if c.__module__.startswith("rheoframe.")}
+    assert exported == shipped == set(CASES)
     for name, cls in P.registry().items():
         assert P.get(name) is cls and issubclass(cls, Protocol)
     with pytest.raises(ValueError, match="unknown protocol 'Nope'.*Startup"):
@@ -169,3 +170,13 @@ def test_import_loads_no_heavy_module_nor_plugin():
                          check=True, timeout=120).stdout.split("\n")
     assert out[0] == "[]"
     assert out[1] == "Startup True"
+
+
+def test_load_in_a_fresh_interpreter_finds_protocol_result_types(results, tmp_path):
+    path = results["FrequencySweep"].save(tmp_path / "sweep.npz")
+    code = ("import sys, rheoframe as rf\n"
+            f"r = rf.load({str(path)!r})\n"
+            "print(type(r).__name__, r.axis, len(r.results), r.protocol['name'])\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, timeout=120).stdout.strip()
+    assert out == "SweepResult frequency 2 FrequencySweep"

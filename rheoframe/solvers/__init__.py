@@ -1,20 +1,39 @@
 """Integrators behind one interface: a compiled default and scipy references.
 
-Every solver integrates a :class:`~rheoframe.codegen.CompiledSystem` from ``y0`` and
-returns the states at the requested clock values with statistics.  Tolerances are
-per component: ``atol`` is a float or a mapping from variable label (e.g.
+Every :class:`Solver` integrates a :class:`~rheoframe.codegen.CompiledSystem` from ``y0``
+and returns the states at the requested clock values (:class:`Solution`) with statistics
+under the same keys (:data:`STATISTICS`; ``None`` where a solver does not count one).
+Tolerances are per component: ``atol`` is a float or a mapping from variable label (e.g.
 ``"perimeter"``, ``"orientation_xy"``) to a float.
+
+Events are general: an :class:`Event` is any function ``g(clock, y)`` of the state crossing
+a ``level``, upwards, downwards or either way, optionally terminal.  The scipy references
+locate them with ``solve_ivp``'s event machinery; the compiled Rosenbrock locates the upward
+shear-stress crossing inside its kernel and any other event by root finding on re-integrated
+sub-intervals between the outputs that bracket it (so a crossing and its return between two
+outputs go unseen: give outputs that resolve the event).
+
+The scipy integrators are reached only here: :meth:`Scipy.integrate` takes any right-hand
+side (creep's reduced system, the instantaneous-step limit), so nothing outside this layer
+calls ``solve_ivp``.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 __all__ = ["Solver", "Event", "Solution", "SolverError", "Rosenbrock", "Scipy", "Odeint",
-           "DEFAULT", "check_solver"]
+           "DEFAULT", "STATISTICS", "check_solver"]
+
+#: Keys of ``Solution.stats`` (and ``Response.info["stats"]``), the same for every solver.
+STATISTICS = ("steps", "rejected", "rhs_evaluations", "jacobian_evaluations",
+              "lu_decompositions")
+#: ``direction`` of an :class:`Event` by name.
+DIRECTIONS = {"up": 1, "down": -1, "either": 0}
 
 
 class SolverError(RuntimeError):
@@ -23,13 +42,62 @@ class SolverError(RuntimeError):
 
 @dataclass(frozen=True)
 class Event:
-    """Locate the first upward crossing of the shear stress through ``level``.
+    """The first crossing of ``function(clock, y)`` through ``level``.
 
-    With ``terminal`` the integration stops there and later outputs are nan.
+    Parameters
+    ----------
+    level : float
+        The level crossed.
+    terminal : bool
+        Stop there: later outputs are nan.
+    direction : int
+        ``1`` upward (default), ``-1`` downward, ``0`` either way.
+    function : callable, optional
+        ``g(clock, y) -> float`` of the clock value and the unknowns ``y`` (shape
+        ``(m,)``); default: the system's shear stress.
+    name : str
+        Names the event in results.
     """
 
     level: float
     terminal: bool = False
+    direction: int = 1
+    function: Callable[[float, np.ndarray], float] | None = None
+    name: str = "shear_stress"
+
+    def __post_init__(self) -> None:
+        from rheoframe.validation import real
+
+        object.__setattr__(self, "level", real("level", self.level))
+        if self.direction not in (-1, 0, 1):
+            raise ValueError(f"direction = {self.direction!r} must be 1 (up), -1 (down) or 0")
+
+    def g(self, system, c: np.ndarray) -> Callable[[float, np.ndarray], float]:
+        """``g(clock, y) - level`` for ``system`` and parameter vector ``c``."""
+        if self.function is None:
+            return lambda s, y: system.shear_stress(np.ascontiguousarray(y), c) - self.level
+        return lambda s, y: float(self.function(s, y)) - self.level
+
+    def crossed(self, g0: float, g1: float) -> bool:
+        """Whether ``g`` went from ``g0`` to ``g1`` through 0 in this event's direction."""
+        up = g0 < 0.0 <= g1
+        down = g0 > 0.0 >= g1
+        return up if self.direction == 1 else down if self.direction == -1 else up or down
+
+
+def _events(event) -> tuple[Event, ...]:
+    if event is None:
+        return ()
+    if isinstance(event, Event):
+        return (event,)
+    events = tuple(event)
+    if not all(isinstance(e, Event) for e in events):
+        raise TypeError(f"events must be Event objects, got {event!r}")
+    return events
+
+
+def _stats(**counts) -> dict:
+    return {k: (None if counts.get(k) is None else int(counts[k])) for k in STATISTICS}
 
 
 @dataclass
@@ -39,16 +107,22 @@ class Solution:
     Attributes
     ----------
     y : ndarray, shape (n, m)
-        Integrated unknowns at the outputs.
+        Integrated unknowns at the outputs (nan past a terminal event).
     stats : dict
-        ``steps``, ``rejected``, ``rhs_evaluations``, ``jacobian_evaluations``.
-    event : float
-        Clock value of the located event, or nan.
+        The :data:`STATISTICS` keys: ``steps``, ``rejected``, ``rhs_evaluations``,
+        ``jacobian_evaluations``, ``lu_decompositions`` (``None`` where not counted).
+    events : tuple of float
+        Clock value of each event's first crossing, in the order given, or nan.
     """
 
     y: np.ndarray
     stats: dict = field(default_factory=dict)
-    event: float = np.nan
+    events: tuple = ()
+
+    @property
+    def event(self) -> float:
+        """Clock value of the first event's crossing, or nan."""
+        return self.events[0] if self.events else np.nan
 
 
 class Solver(ABC):
@@ -60,7 +134,7 @@ class Solver(ABC):
 
     @abstractmethod
     def solve(self, system, y0: np.ndarray, c: np.ndarray, s_out: np.ndarray,
-              event: Event | None = None) -> Solution:
+              event: Event | Sequence[Event] | None = None) -> Solution:
         """Integrate ``system`` from ``y0`` at ``s_out[0]``; states at every ``s_out``.
 
         Parameters
@@ -73,8 +147,9 @@ class Solver(ABC):
             Parameter vector.
         s_out : ndarray, shape (n,)
             Increasing clock values (strain or time) of the outputs.
-        event : Event, optional
-            Locate the first upward crossing of the shear stress through a level.
+        event : Event or sequence of Event, optional
+            Crossings to locate (:attr:`Solution.events`); the earliest terminal one stops
+            the integration.
 
         Raises
         ------
@@ -149,7 +224,8 @@ class Rosenbrock(Solver):
         if not self.max_step > 0 or (self.first_step is not None and not self.first_step > 0):
             raise ValueError("first_step and max_step must be > 0")
 
-    def solve(self, system, y0, c, s_out, event: Event | None = None) -> Solution:
+    def _kernel(self, system, y0, c, s_out, event: Event | None = None):
+        """One run of the compiled kernel: ``(Y, stats array, located event or nan)``."""
         from . import rosenbrock as rb
 
         tab = rb.RODAS5 if self.method == "RODAS5" else rb.RODAS4
@@ -165,9 +241,23 @@ class Rosenbrock(Solver):
         if status != 0:
             raise SolverError(f"{self.method} failed ({rb.STATUS[status]}) at clock "
                               f"{result[0]:.6g} of {s_out[-1]:.6g}")
-        return Solution(Y, dict(zip(("steps", "rejected", "rhs_evaluations",
-                                     "jacobian_evaluations"), stats.tolist(), strict=True)),
-                        result[1])
+        return Y, stats, result[1]
+
+    def solve(self, system, y0, c, s_out, event=None) -> Solution:
+        events = _events(event)
+        s_out = np.ascontiguousarray(s_out, dtype=float)
+        native = len(events) == 1 and events[0].function is None and events[0].direction == 1
+        Y, counts, located = self._kernel(system, y0, c, s_out, events[0] if native else None)
+        counts = counts.copy()
+        if native:
+            locations = (float(located),)
+        else:
+            locations, extra = _locate(self, system, c, s_out, Y, events)
+            counts += extra
+        steps, rejected, nf, nj = counts.tolist()
+        return Solution(Y, _stats(steps=steps, rejected=rejected, rhs_evaluations=nf,
+                                  jacobian_evaluations=nj, lu_decompositions=steps + rejected),
+                        locations)
 
     def describe(self) -> dict:
         return {"name": self.method, "rtol": self.rtol, "atol": self.atol}
@@ -196,14 +286,18 @@ class _Counted:
         return out
 
 
+SCIPY_METHODS = ("Radau", "BDF", "LSODA", "DOP853", "RK45", "RK23")
+
+
 @dataclass(frozen=True)
 class Scipy(Solver):
-    """:func:`scipy.integrate.solve_ivp` with the analytic Jacobian (the reference).
+    """:func:`scipy.integrate.solve_ivp` (the reference), with the analytic Jacobian.
 
     Parameters
     ----------
     method : str
-        ``"Radau"`` (default), ``"BDF"`` or ``"LSODA"``.
+        ``"Radau"`` (default), ``"BDF"``, ``"LSODA"`` (implicit, given the Jacobian), or the
+        explicit ``"DOP853"``, ``"RK45"``, ``"RK23"``.
     rtol, atol
         Tolerances (default: the tight reference ``rtol = 1e-12``).
     """
@@ -213,34 +307,63 @@ class Scipy(Solver):
     atol: float | dict = 1e-20
 
     def __post_init__(self) -> None:
-        if self.method not in ("Radau", "BDF", "LSODA"):
-            raise ValueError(f"method must be 'Radau', 'BDF' or 'LSODA', got {self.method!r}")
+        if self.method not in SCIPY_METHODS:
+            raise ValueError(f"method must be one of {SCIPY_METHODS}, got {self.method!r}")
         _check_tolerances(self.rtol, self.atol)
 
-    def solve(self, system, y0, c, s_out, event: Event | None = None) -> Solution:
+    def integrate(self, fun: Callable, y0: np.ndarray, s_out: np.ndarray, *,
+                  jac: Callable | None = None, atol: np.ndarray | None = None,
+                  events: Sequence[tuple[Callable, Event]] = ()) -> Solution:
+        """Integrate any ``y' = fun(s, y)`` from ``y0`` at ``s_out[0]``.
+
+        Parameters
+        ----------
+        fun, jac : callable
+            ``fun(s, y) -> (m,)`` and optionally ``jac(s, y) -> (m, m)``.
+        y0 : ndarray, shape (m,)
+        s_out : ndarray, shape (n,)
+            Increasing output clock values.
+        atol : ndarray, shape (m,), optional
+            Absolute tolerances per unknown (default: this solver's ``atol``, a float).
+        events : sequence of (g, Event)
+            ``g(s, y)`` (already shifted by the level) with the event it locates.
+
+        Raises
+        ------
+        SolverError
+            If ``solve_ivp`` fails; the message names the method and the clock reached.
+        """
         from scipy.integrate import solve_ivp
 
-        fn = _Counted(system, c)
-        events = None
-        if event is not None:
-            def crossing(t, y):
-                return system.shear_stress(np.ascontiguousarray(y), c) - event.level
-            crossing.direction = 1.0
-            crossing.terminal = event.terminal
-            events = [crossing]
-        sol = solve_ivp(fn.f, (s_out[0], s_out[-1]), y0, method=self.method, t_eval=s_out,
-                        jac=fn.jac, rtol=self.rtol,
-                        atol=_atol_vector(self.atol, system.labels()), events=events)
+        handlers = []
+        for g, event in events:
+            def handler(s, y, g=g):
+                return g(s, y)
+            handler.direction = float(event.direction)
+            handler.terminal = event.terminal
+            handlers.append(handler)
+        options = {"jac": jac} if jac is not None and self.method in ("Radau", "BDF",
+                                                                       "LSODA") else {}
+        sol = solve_ivp(fun, (s_out[0], s_out[-1]), y0, method=self.method, t_eval=s_out,
+                        rtol=self.rtol, atol=float(self.atol) if atol is None else atol,
+                        events=handlers or None, **options)
         if not sol.success:
             raise SolverError(f"solve_ivp {self.method} failed at clock {sol.t[-1]:.6g} of "
                               f"{s_out[-1]:.6g}: {sol.message}")
-        located = np.nan
-        if events is not None and sol.t_events[0].size:
-            located = float(sol.t_events[0][0])
+        located = tuple(float(t[0]) if t.size else np.nan for t in (sol.t_events or []))
         y = np.full((s_out.size, y0.size), np.nan)
         y[:sol.y.shape[1]] = sol.y.T
-        return Solution(y, {"lu_decompositions": int(sol.nlu), "rhs_evaluations": fn.nf,
-                            "jacobian_evaluations": fn.nj}, located)
+        return Solution(y, _stats(rhs_evaluations=sol.nfev, jacobian_evaluations=sol.njev,
+                                  lu_decompositions=sol.nlu), located)
+
+    def solve(self, system, y0, c, s_out, event=None) -> Solution:
+        fn = _Counted(system, c)
+        events = _events(event)
+        sol = self.integrate(fn.f, y0, s_out, jac=fn.jac,
+                             atol=_atol_vector(self.atol, system.labels()),
+                             events=[(e.g(system, c), e) for e in events])
+        sol.stats.update(rhs_evaluations=fn.nf, jacobian_evaluations=fn.nj)
+        return sol
 
     def describe(self) -> dict:
         return {"name": f"solve_ivp-{self.method}", "rtol": self.rtol, "atol": self.atol}
@@ -256,10 +379,10 @@ class Odeint(Solver):
     def __post_init__(self) -> None:
         _check_tolerances(self.rtol, self.atol)
 
-    def solve(self, system, y0, c, s_out, event: Event | None = None) -> Solution:
+    def solve(self, system, y0, c, s_out, event=None) -> Solution:
         from scipy.integrate import odeint
 
-        if event is not None:
+        if _events(event):
             raise ValueError("Odeint does not locate events; use Rosenbrock or Scipy")
         fn = _Counted(system, c)
         y, info = odeint(fn.f, y0, s_out, Dfun=fn.jac, tfirst=True, rtol=self.rtol,
@@ -267,11 +390,49 @@ class Odeint(Solver):
                          mxstep=1_000_000)
         if info["message"] != "Integration successful.":
             raise SolverError(f"odeint failed: {info['message']}")
-        return Solution(y, {"steps": int(info["nst"][-1]), "rhs_evaluations": fn.nf,
-                            "jacobian_evaluations": fn.nj})
+        return Solution(y, _stats(steps=info["nst"][-1], rhs_evaluations=fn.nf,
+                                  jacobian_evaluations=fn.nj))
 
     def describe(self) -> dict:
         return {"name": "odeint", "rtol": self.rtol, "atol": self.atol}
+
+
+def _locate(solver: Rosenbrock, system, c, s_out, Y, events):
+    """First crossing of each event, bracketed between outputs and refined by Brent's method
+    on re-integrations from the output before it; outputs past the earliest terminal event
+    become nan.  Returns the locations and the extra kernel work (4 counts)."""
+    from scipy.optimize import brentq
+
+    extra = np.zeros(4, dtype=np.int64)
+    locations = []
+    for event in events:
+        g = event.g(system, c)
+        values = np.array([g(s, y) for s, y in zip(s_out, Y, strict=True)])
+        hits = [i for i in range(s_out.size - 1) if event.crossed(values[i], values[i + 1])]
+        if not hits:
+            locations.append(np.nan)
+            continue
+        i = hits[0]
+
+        def along(s, i=i, g=g, values=values):
+            if s == s_out[i]:
+                return values[i]
+            y, counts, _ = solver._kernel(system, Y[i], c, np.array([s_out[i], s]))
+            extra[:] += counts
+            return g(s, y[-1])
+
+        if values[i + 1] == 0.0:
+            locations.append(float(s_out[i + 1]))
+            continue
+        span = s_out[i + 1] - s_out[i]
+        locations.append(float(brentq(along, s_out[i], s_out[i + 1], xtol=1e-14 * span,
+                                      rtol=4 * np.finfo(float).eps)))
+    stops = [at for at, e in zip(locations, events, strict=True) if e.terminal and at == at]
+    if stops:
+        stop = min(stops)
+        Y[s_out > stop] = np.nan
+        locations = [at if at <= stop else np.nan for at in locations]
+    return tuple(locations), extra
 
 
 DEFAULT = Rosenbrock()

@@ -1,0 +1,109 @@
+"""One state layout: named fields <-> the flat vector a solver integrates.
+
+A state is a dict by field name: scalars (floats) and symmetric 2x2 tensors.  A
+:class:`StateLayout` lists the vector's entries in order, each one scalar field (stored as
+``(field - reference) / rate**rate_power``), one tensor component, or the clock ``time``
+(a state of harmonic systems).  Tensor components not in the layout (pruned, identically
+zero) unpack as zeros.  Every mapping between fields and vectors in rheoframe (integration,
+steady states, the instantaneous step, creep, periodic shooting) goes through this one.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .unknowns import COMPONENTS, Variable
+
+__all__ = ["StateLayout"]
+
+
+@dataclass(frozen=True)
+class StateLayout:
+    """The order and scaling of the entries of a state vector.
+
+    Attributes
+    ----------
+    variables : tuple of Variable
+        The entries, in order.
+    ranks : dict of str to int
+        Every field of the state (0: scalar, 2: symmetric tensor), including fields whose
+        components are all pruned.
+    """
+
+    variables: tuple[Variable, ...]
+    ranks: dict[str, int]
+
+    @classmethod
+    def of(cls, variables: Iterable, ranks: dict[str, int]) -> StateLayout:
+        """From :class:`~rheoframe.unknowns.Variable` entries or their dicts (as stored in
+        a compiled system)."""
+        entries = tuple(v if isinstance(v, Variable) else Variable(**v) for v in variables)
+        return cls(entries, dict(ranks))
+
+    @classmethod
+    def of_state(cls, state: dict) -> StateLayout:
+        """Every component of ``state``, unscaled: scalars, then ``xx, xy, yy`` of tensors,
+        in the state's order."""
+        entries, ranks = [], {}
+        for name, value in state.items():
+            if np.ndim(value) == 0:
+                entries.append(Variable(name))
+                ranks[name] = 0
+            else:
+                entries += [Variable(name, comp) for comp in COMPONENTS]
+                ranks[name] = 2
+        return cls(tuple(entries), ranks)
+
+    @property
+    def size(self) -> int:
+        return len(self.variables)
+
+    def labels(self) -> list[str]:
+        """Entry labels, e.g. ``["perimeter", "orientation_xy"]``."""
+        return [v.label for v in self.variables]
+
+    def pack(self, state: dict, parameters: dict | None = None, rate: float = 1.0,
+             time: float = 0.0) -> np.ndarray:
+        """The vector, shape ``(size,)``, of a physical ``state``."""
+        y = np.empty(self.size)
+        for k, v in enumerate(self.variables):
+            if v.field == "time":
+                y[k] = time
+            elif v.component is not None:
+                y[k] = np.asarray(state[v.field])[COMPONENTS[v.component]]
+            else:
+                ref = parameters[v.reference] if v.reference else 0.0
+                y[k] = (float(state[v.field]) - ref) / rate ** v.rate_power
+        return y
+
+    def unpack(self, Y: np.ndarray, parameters: dict | None = None,
+               rate: float = 1.0) -> dict:
+        """Named fields of vectors ``Y``.
+
+        ``Y`` of shape ``(n, size)`` gives scalars ``(n,)`` and tensors ``(n, 2, 2)``;
+        ``Y`` of shape ``(size,)`` gives one state: floats and ``(2, 2)`` arrays.
+        """
+        Y = np.asarray(Y, dtype=float)
+        single = Y.ndim == 1
+        Y2 = Y[None, :] if single else Y
+        n = Y2.shape[0]
+        fields = {name: np.zeros((n, 2, 2)) if rank == 2 else np.zeros(n)
+                  for name, rank in self.ranks.items()}
+        for k, v in enumerate(self.variables):
+            if v.field == "time":
+                continue
+            if v.component is not None:
+                i, j = COMPONENTS[v.component]
+                fields[v.field][:, i, j] = Y2[:, k]
+            else:
+                ref = parameters[v.reference] if v.reference else 0.0
+                fields[v.field] = ref + rate ** v.rate_power * Y2[:, k]
+        for name, rank in self.ranks.items():
+            if rank == 2:
+                fields[name][:, 1, 0] = fields[name][:, 0, 1]
+        if single:
+            return {k: (float(v[0]) if v.ndim == 1 else v[0]) for k, v in fields.items()}
+        return fields

@@ -1,0 +1,58 @@
+"""Explicit, bounded memo tables (no hidden state on frozen objects, no unbounded growth).
+
+A :class:`BoundedMemo` maps a hashable key to a computed value and keeps at most
+``maxsize`` entries, dropping the least recently used.  Each table is a named module-level
+object, so what is remembered, and how much, is visible and can be cleared.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from collections.abc import Callable, Hashable
+from typing import Any
+
+__all__ = ["BoundedMemo"]
+
+
+class BoundedMemo:
+    """A least-recently-used table of at most ``maxsize`` entries.
+
+    Parameters
+    ----------
+    name : str
+        What it remembers (for ``repr``).
+    maxsize : int
+        Largest number of entries, ``>= 1``.
+    """
+
+    def __init__(self, name: str, maxsize: int) -> None:
+        if maxsize < 1:
+            raise ValueError(f"maxsize = {maxsize!r} must be >= 1")
+        self.name, self.maxsize = name, maxsize
+        self._table: OrderedDict[Hashable, Any] = OrderedDict()
+
+    def get(self, key: Hashable, compute: Callable[[], Any]) -> Any:
+        """The value under ``key``, computing (and remembering) it on a miss."""
+        try:
+            self._table.move_to_end(key)
+            return self._table[key]
+        except KeyError:
+            pass
+        value = compute()
+        self._table[key] = value
+        if len(self._table) > self.maxsize:
+            self._table.popitem(last=False)
+        return value
+
+    def __len__(self) -> int:
+        return len(self._table)
+
+    def __contains__(self, key: Hashable) -> bool:
+        return key in self._table
+
+    def clear(self) -> None:
+        """Forget everything."""
+        self._table.clear()
+
+    def __repr__(self) -> str:
+        return f"BoundedMemo({self.name!r}, {len(self)}/{self.maxsize} entries)"
