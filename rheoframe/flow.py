@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .validation import real
+
 __all__ = ["Flow", "FlowHistory", "ShearStress"]
 
 SIMPLE_SHEAR = ((0, 1), (0, 0))
@@ -53,18 +55,13 @@ class Flow:
             raise ValueError(f"shape must be a finite 2x2 array, got {self.shape!r}")
         if abs(shape[0, 0] + shape[1, 1]) > 1e-12 * np.abs(shape).max():
             raise ValueError("shape must be traceless (an incompressible planar flow)")
-        rate = float(self.rate)
-        if not np.isfinite(rate):
-            raise ValueError(f"rate must be finite, got {self.rate!r}")
+        rate = real("rate", self.rate)
         exact = tuple(tuple(int(x) if float(x).is_integer() else float(x) for x in row)
                       for row in self.shape)
         object.__setattr__(self, "shape", exact)
         object.__setattr__(self, "rate", rate)
         if self.frequency is not None:
-            w = float(self.frequency)
-            if not (np.isfinite(w) and w > 0):
-                raise ValueError(f"frequency = {self.frequency!r} must be finite and > 0")
-            object.__setattr__(self, "frequency", w)
+            object.__setattr__(self, "frequency", real("frequency", self.frequency, 0.0))
 
     @classmethod
     def simple_shear(cls, rate: float) -> Flow:
@@ -79,6 +76,7 @@ class Flow:
     @classmethod
     def oscillatory_shear(cls, amplitude: float, frequency: float) -> Flow:
         """Strain-controlled oscillation ``gamma(t) = amplitude sin(frequency t)``."""
+        amplitude, frequency = real("amplitude", amplitude), real("frequency", frequency, 0.0)
         return cls(SIMPLE_SHEAR, amplitude * frequency, "oscillatory_shear", frequency)
 
     @classmethod
@@ -224,8 +222,6 @@ class ShearStress:
     stress: float
 
     def __post_init__(self) -> None:
-        from .validation import real
-
         object.__setattr__(self, "stress", real("stress", self.stress, 0.0))
 
     shape = SIMPLE_SHEAR

@@ -35,6 +35,8 @@ LAYOUTS = BoundedMemo("state layouts", 512)
 def check_times(times) -> np.ndarray:
     """``times`` as a contiguous float array; ``ValueError`` unless 1-D, finite, ``>= 0`` and
     strictly increasing."""
+    if isinstance(times, str | bytes) or np.asarray(times).dtype.kind not in "iuf":
+        raise TypeError(f"times must be a 1-D array of real numbers, got {times!r}")
     t = np.ascontiguousarray(times, dtype=float)
     if t.ndim != 1 or t.size < 1:
         raise ValueError(f"times must be a non-empty 1-D array, got shape {t.shape}")

@@ -26,6 +26,8 @@ def interval(name: str, lower: float, upper: float, closed: str = "") -> str:
 
 
 def _is_real(value) -> bool:
+    if type(value) is float or type(value) is int:
+        return True
     if isinstance(value, bool | np.bool_):
         return False
     if isinstance(value, np.ndarray):
@@ -56,17 +58,17 @@ def real(name: str, value, lower: float = -math.inf, upper: float = math.inf,
     ValueError
         If it is NaN, infinite (unless allowed) or outside ``[lower, upper]``.
     """
-    allowed = interval(name, lower, upper, closed)
     if not _is_real(value):
-        raise TypeError(f"{name} must be a real number ({allowed}), got {value!r} of type "
-                        f"{type(value).__name__}")
+        raise TypeError(f"{name} must be a real number ({interval(name, lower, upper, closed)})"
+                        f", got {value!r} of type {type(value).__name__}")
     x = float(value)
     lo_ok = x >= lower if closed in ("lower", "both") else x > lower
     hi_ok = x <= upper if closed in ("upper", "both") else x < upper
     finite = math.isfinite(x) or (allow_inf and x == math.inf)
     if not (finite and lo_ok and (hi_ok or (allow_inf and x == math.inf))):
         extra = " or inf" if allow_inf else ""
-        raise ValueError(f"{name} = {value!r} is outside the allowed range {allowed}{extra}")
+        raise ValueError(f"{name} = {value!r} is outside the allowed range "
+                         f"{interval(name, lower, upper, closed)}{extra}")
     return x
 
 

@@ -212,3 +212,22 @@ def test_result_file_error_is_a_value_error_and_missing_files_say_so(tmp_path):
 def test_a_good_file_still_loads(saved):
     r = rf.load(saved)
     assert isinstance(r, rf.Response) and r.protocol["name"] == "Startup"
+
+
+@pytest.mark.parametrize("make, error, name", [
+    (lambda: rf.Flow.simple_shear("1e-3"), TypeError, "rate"),
+    (lambda: rf.Flow.simple_shear(True), TypeError, "rate"),
+    (lambda: rf.Flow.simple_shear(np.nan), ValueError, "rate"),
+    (lambda: rf.Flow.oscillatory_shear(1.0, "1"), TypeError, "frequency"),
+    (lambda: rf.Flow(((0, 1), (0, 0)), 1.0, frequency=-1.0), ValueError, "frequency"),
+    (lambda: rf.Rosenbrock(rtol="1e-7"), TypeError, "rtol"),
+    (lambda: rf.Rosenbrock(atol={"perimeter": -1.0}), ValueError, r"atol\['perimeter'\]"),
+    (lambda: rf.Rosenbrock(max_steps=0), ValueError, "max_steps"),
+    (lambda: rf.Rosenbrock(max_steps=True), TypeError, "max_steps"),
+    (lambda: rf.Scipy(rtol=np.nan), ValueError, "rtol"),
+    (lambda: Maxwell().respond(rf.Flow.simple_shear(1.0), ["0", "1"]), TypeError, "times"),
+    (lambda: Maxwell().respond(rf.Flow.simple_shear(1.0), [True, False]), TypeError, "times"),
+])
+def test_flows_solvers_and_times_follow_the_same_rule(make, error, name):
+    with pytest.raises(error, match=f"^{name}"):
+        make()

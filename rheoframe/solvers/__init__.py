@@ -182,11 +182,14 @@ def _atol_vector(atol, labels) -> np.ndarray:
 
 
 def _check_tolerances(rtol: float, atol) -> None:
-    if not (0 < rtol < 1):
-        raise ValueError(f"rtol = {rtol!r} must satisfy 0 < rtol < 1")
-    values = atol.values() if isinstance(atol, dict) else [atol]
-    if any(not (float(a) > 0) for a in values):
-        raise ValueError(f"atol = {atol!r} must be positive")
+    from rheoframe.validation import real
+
+    real("rtol", rtol, 0.0, 1.0)
+    if isinstance(atol, dict):
+        for key, value in atol.items():
+            real(f"atol[{key!r}]", value, 0.0)
+    else:
+        real("atol", atol, 0.0)
 
 
 @dataclass(frozen=True)
@@ -218,11 +221,12 @@ class Rosenbrock(Solver):
     def __post_init__(self) -> None:
         if self.method not in ("RODAS5", "RODAS4"):
             raise ValueError(f"method must be 'RODAS5' or 'RODAS4', got {self.method!r}")
+        from rheoframe.validation import Integer, Real
+
         _check_tolerances(self.rtol, self.atol)
-        if self.max_steps < 1:
-            raise ValueError(f"max_steps = {self.max_steps!r} must be >= 1")
-        if not self.max_step > 0 or (self.first_step is not None and not self.first_step > 0):
-            raise ValueError("first_step and max_step must be > 0")
+        Integer(1)("max_steps", self.max_steps)
+        Real(0.0, allow_inf=True)("max_step", self.max_step)
+        Real(0.0, optional=True)("first_step", self.first_step)
 
     def _kernel(self, system, y0, c, s_out, event: Event | None = None):
         """One run of the compiled kernel: ``(Y, stats array, located event or nan)``."""
