@@ -7,14 +7,13 @@ Compose a model with a protocol::
 """
 
 from . import models, protocols
+from ._version import __version__ as __version__
 from .fields import Parameter, Scalar, SymmetricTensor
 from .flow import Flow, FlowHistory
 from .material import Material, SteadyState
 from .model import ConstitutiveModel
 from .response import FlowCurveResponse, Response, load
 from .solvers import Odeint, Rosenbrock, Scipy, SolverError
-
-__version__ = "0.1.0"
 
 __all__ = ["models", "protocols", "Flow", "FlowHistory", "Material", "SteadyState",
            "ConstitutiveModel", "Response", "FlowCurveResponse", "load", "Scalar",

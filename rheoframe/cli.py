@@ -1,40 +1,112 @@
-"""The ``rheoframe`` command line."""
+"""The ``rheoframe`` command line: an application layer over the library.
+
+Each subcommand is a plug-in module with ``add_subparser(subparsers)``, which adds its
+parser and sets ``func`` (called with the parsed arguments).  :data:`COMMANDS` lists them;
+only the module of the command being run is imported, so ``rheoframe --help``,
+``rheoframe --version`` and ``rheoframe cache info`` load no models, protocols or plotting.
+To add a command, add one line to :data:`COMMANDS`.
+
+User errors (a bad flag or value, a missing file, an input the library refuses with a
+``ValueError``/``TypeError``) end in one line on stderr and exit status 2, without a
+traceback (``--traceback`` shows it).  Any other exception is a bug and shows its traceback.
+"""
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import NoReturn
 
-__all__ = ["main"]
+from ._version import __version__
+
+__all__ = ["Command", "COMMANDS", "Parser", "build_parser", "main"]
+
+USAGE_ERROR = 2        # exit status of a user error (argparse's)
+INTERRUPTED = 130      # exit status after Ctrl-C (128 + SIGINT)
 
 
-def _figures(args) -> None:
-    from .figures import main
+@dataclass(frozen=True)
+class Command:
+    """A subcommand: its name, the plug-in module that adds it, a one-line help."""
 
-    main(args.out, n=args.n)
+    name: str
+    module: str
+    help: str
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="rheoframe", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
-    fig = sub.add_parser("figures", help="reproduce the paper's continuum figures (PNG + CSV)")
-    fig.add_argument("--out", default="figures", help="output directory (default: figures)")
-    fig.add_argument("--n", type=int, default=2001, help="outputs per startup curve")
-    fig.set_defaults(func=_figures)
-    try:
-        from .models.vertex.cli import add_subparser
-    except ImportError:
-        pass
-    else:
-        add_subparser(sub)
+COMMANDS: tuple[Command, ...] = (
+    Command("figures", "rheoframe.figures", "reproduce the paper's continuum figures"),
+    Command("vertex", "rheoframe.models.vertex.cli", "vertex-model simulations (CSV + PNG)"),
+    Command("cache", "rheoframe.cache_cli", "inspect or clear the compiled-code cache"),
+)
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line naming the problem, exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(USAGE_ERROR, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
+def build_parser(argv: Sequence[str] = ()) -> Parser:
+    """The parser, with the full parser of the command named in ``argv`` (if any) and a
+    placeholder for the others (their help line only; the plug-ins are not imported)."""
+    parser = Parser(prog="rheoframe", description="Rheology of biological tissue: "
+                    "the continuum and vertex models of Fielding, Cochran, Huang, Bi & "
+                    "Marchetti, their figures and protocols.")
+    parser.add_argument("--version", action="version", version=f"rheoframe {__version__}")
+    parser.add_argument("--traceback", action="store_true",
+                        help="show the traceback of an error instead of one line")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND",
+                                parser_class=Parser)
+    chosen = next((a for a in argv if not a.startswith("-")), None)
+    for command in COMMANDS:
+        if command.name == chosen:
+            importlib.import_module(command.module).add_subparser(sub)
+        else:
+            sub.add_parser(command.name, help=command.help)
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``rheoframe`` with ``argv`` (default: ``sys.argv[1:]``); returns the exit status.
+
+    Raises
+    ------
+    SystemExit
+        After ``--help``, ``--version`` or a user error (status 2, one line on stderr).
+    """
+    argv = list(sys.argv[1:] if argv is None else argv)
     start = time.perf_counter()
-    args = build_parser().parse_args(argv)
-    args.func(args)
+    parser = build_parser(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        parser.error(f"unrecognized arguments: {' '.join(extra)}")
+    if args.command is None:
+        parser.error(f"a command is required: {', '.join(c.name for c in COMMANDS)}")
+    if getattr(args, "func", None) is None:             # e.g. "rheoframe cache" alone
+        parser.error(f"'{args.command}' needs a subcommand: see 'rheoframe {args.command} "
+                     f"--help'")
+    try:
+        args.func(args)
+    except KeyboardInterrupt:
+        print(f"rheoframe {args.command}: interrupted", file=sys.stderr)
+        return INTERRUPTED
+    except (ValueError, TypeError, OSError) as error:
+        if args.traceback:
+            raise
+        message = " ".join(str(error).split()) or type(error).__name__
+        print(f"rheoframe {args.command}: error: {message}", file=sys.stderr)
+        return USAGE_ERROR
+    except SystemExit as stop:                           # a plug-in's own refusal
+        if isinstance(stop.code, str):
+            print(f"rheoframe {args.command}: error: {stop.code}", file=sys.stderr)
+            return USAGE_ERROR
+        raise
     print(f"rheoframe {args.command}: {time.perf_counter() - start:.2f} s in total",
           file=sys.stderr)
     return 0

@@ -1,41 +1,27 @@
 """Compile a derived :class:`~rheoframe.derive.System` to numba functions, cached on disk.
 
 The generated module is the only numeric copy of a model's equations.  It is written once
-per (model source, flow type, clock, pruned set, framework version) to the cache directory
-(``$RHEOFRAME_CACHE_DIR``, else ``$XDG_CACHE_HOME/rheoframe``, else ``~/.cache/rheoframe``)
-and compiled by numba with ``cache=True``; a warm start imports it without touching sympy.
+per cache key (:mod:`rheoframe.cache`: rheoframe's source and version, the library
+versions, the model class with everything its code reaches, the flow pattern, clock,
+pruned set and waveform) and compiled by numba with ``cache=True``; a warm start imports it
+without touching sympy.
 """
 
 from __future__ import annotations
 
-import hashlib
-import importlib.util
-import os
-import sys
-import tempfile
+from collections import OrderedDict
 from dataclasses import dataclass
 from functools import cached_property
-from pathlib import Path
 from types import ModuleType
 
 import numpy as np
 
-__all__ = ["CompiledSystem", "compiled_system", "cache_dir"]
+from . import cache
 
-_FRAMEWORK_FILES = ("derive.py", "unknowns.py", "codegen.py", "tensor.py", "fields.py",
-                    "solvers/signatures.py", "solvers/rosenbrock.py")
-_MEMO: dict[tuple, CompiledSystem] = {}
+__all__ = ["CompiledSystem", "compiled_system", "MEMO_SIZE"]
 
-
-def cache_dir() -> Path:
-    """Directory of generated modules (created on demand)."""
-    root = os.environ.get("RHEOFRAME_CACHE_DIR")
-    if root is None:
-        base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-        root = Path(base) / "rheoframe"
-    path = Path(root)
-    path.mkdir(parents=True, exist_ok=True)
-    return path
+MEMO_SIZE = 64                       # compiled systems kept in memory per process, by key
+_MEMO: OrderedDict[str, CompiledSystem] = OrderedDict()
 
 
 @dataclass(frozen=True, eq=False)
@@ -93,96 +79,37 @@ def _label(v: dict) -> str:
     return v["field"] if v["component"] is None else f"{v['field']}_{v['component']}"
 
 
-def _code_digest(code, h) -> None:
-    """Feed a code object (and the code objects nested in it) to ``h``."""
-    h.update(code.co_code)
-    h.update(repr(code.co_names).encode())
-    for const in code.co_consts:
-        if hasattr(const, "co_code"):
-            _code_digest(const, h)
-        else:
-            h.update(repr(const).encode())
-
-
-def _model_fingerprint(model_cls, h) -> None:
-    """What the derived equations depend on: the source files of the model's classes and
-    of the module-level helpers they use, or, for classes defined interactively (no file),
-    the bytecode of their laws and the declarations."""
-    files = set()
-    for klass in model_cls.__mro__:
-        if klass.__name__ in ("ConstitutiveModel", "Material", "ABC", "object"):
-            continue
-        module = sys.modules.get(klass.__module__)
-        path = getattr(module, "__file__", None)
-        if path is None:
-            for name in ("evolution", "stress"):
-                _code_digest(getattr(klass, name).__code__, h)
-            h.update(repr(sorted(vars(klass).get("_field_specs", {}).items())).encode())
-            h.update(repr(sorted(vars(klass).get("_parameter_specs", {}).items())).encode())
-            continue
-        files.add(path)
-        package = klass.__module__.split(".")[0]
-        for value in vars(module).values():      # helpers imported from the same package
-            origin = getattr(value, "__module__", None) or ""
-            helper = sys.modules.get(origin)
-            if callable(value) and origin.split(".")[0] == package and hasattr(helper,
-                                                                               "__file__"):
-                files.add(helper.__file__)
-    for path in sorted(files):
-        h.update(Path(path).read_bytes())
-
-
-def _key(model_cls, shape, clock: str, zero: frozenset) -> str:
-    h = hashlib.sha256()
-    here = Path(__file__).parent
-    for name in _FRAMEWORK_FILES:
-        h.update((here / name).read_bytes())
-    h.update(f"{model_cls.__module__}.{model_cls.__qualname__}".encode())
-    _model_fingerprint(model_cls, h)
-    h.update(repr((shape, clock, sorted(zero))).encode())
-    return h.hexdigest()[:20]
-
-
-def compiled_system(model_cls, flow, clock: str = "strain", zero: frozenset = frozenset(),
+def compiled_system(model_cls: type, flow, clock: str = "strain",
+                    zero: frozenset = frozenset(),
                     waveform: str = "constant") -> CompiledSystem:
     """The compiled system for a model class, a :class:`~rheoframe.flow.Flow` pattern, a
-    clock, the initially-zero components and the rate's waveform."""
-    memo_key = (model_cls, flow.shape, clock, frozenset(zero), waveform)
-    if memo_key in _MEMO:
-        return _MEMO[memo_key]
-    key = _key(model_cls, (flow.shape, waveform), clock, frozenset(zero))
-    path = cache_dir() / f"rf_{model_cls.__name__.lower()}_{key}.py"
-    if not path.exists():
+    clock, the initially-zero components and the rate's waveform.
+
+    The cache key is recomputed on every call (a fingerprint of the model class and all it
+    reaches, about a millisecond), so a helper or constant edited in a running session is
+    picked up too; the last :data:`MEMO_SIZE` systems are kept in memory by key.
+    """
+    zero = frozenset(zero)
+    key = cache.key(model_cls, "compiled system", flow.name, flow.shape, clock, zero,
+                    waveform)
+    if key in _MEMO:
+        _MEMO.move_to_end(key)
+        return _MEMO[key]
+
+    def source() -> str:
         from .derive import derive
 
-        write_atomic(path, generate_source(derive(model_cls, flow.shape, clock, frozenset(zero),
-                                                  flow_kind=flow.name, waveform=waveform)))
-    module = load_module(path)
+        return generate_source(derive(model_cls, flow.shape, clock, zero,
+                                      flow_kind=flow.name, waveform=waveform))
+
+    module = cache.cached_module(f"rf_{model_cls.__name__.lower()}", key, source)
     system = CompiledSystem(key, model_cls.__name__, flow.name, clock,
                             tuple(module.VARIABLES), tuple(module.PRUNED),
                             tuple(module.PARAMETERS), module)
-    _MEMO[memo_key] = system
+    _MEMO[key] = system
+    while len(_MEMO) > MEMO_SIZE:
+        _MEMO.popitem(last=False)
     return system
-
-
-def write_atomic(path: Path, source: str) -> None:
-    """Write ``source`` to ``path`` atomically (concurrent processes see all or nothing)."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        fh.write(source)
-    os.replace(tmp, path)
-
-
-def load_module(path: Path) -> ModuleType:
-    """Import a generated module from the cache."""
-    name = f"rheoframe_generated_{path.stem}"
-    if name in sys.modules:
-        return sys.modules[name]
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
 
 
 def _function(name: str, signature: str, args: tuple, system, outputs) -> str:

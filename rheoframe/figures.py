@@ -235,3 +235,17 @@ def main(out: str | Path, n: int = 2001) -> None:
     written = write_figures(out, n=n)
     print(f"wrote {len(written)} files ({len(written) // 2} panels, PNG + CSV) to "
           f"{Path(out).resolve()} in {time.perf_counter() - start:.2f} s")
+
+
+def _run(args) -> None:
+    main(args.out, n=args.n)
+
+
+def add_subparser(subparsers):
+    """Add the ``figures`` subcommand to the ``rheoframe`` command line."""
+    fig = subparsers.add_parser("figures", help="reproduce the paper's continuum figures "
+                                "(PNG + CSV)")
+    fig.add_argument("--out", default="figures", help="output directory (default: figures)")
+    fig.add_argument("--n", type=int, default=2001, help="outputs per startup curve")
+    fig.set_defaults(func=_run)
+    return fig

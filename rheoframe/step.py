@@ -18,7 +18,7 @@ is not stiff; it is integrated with DOP853 at ``rtol = 1e-12``.
 
 Only continuum models (:class:`~rheoframe.model.ConstitutiveModel`) have a symbolic law to
 take the limit of; for any other material impose the step as a fast ramp.  The derived limit
-is printed to a module in the code cache (:mod:`rheoframe.codegen`), so a warm process does
+is printed to a module in the code cache (:mod:`rheoframe.cache`), so a warm process does
 no sympy work.
 """
 
@@ -27,11 +27,11 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
-from pathlib import Path
 
 import numpy as np
 
-from .codegen import _key, cache_dir, load_module, write_atomic
+from .cache import cached_module
+from .cache import key as cache_key
 from .flow import SIMPLE_SHEAR
 from .integrate import initial_state
 from .model import ConstitutiveModel
@@ -85,12 +85,9 @@ def step_system(model_cls: type, shape: tuple = SIMPLE_SHEAR) -> StepSystem:
         If some ``d y / d(strain)`` has no finite limit as the rate grows (the model has no
         instantaneous step; impose a finite ramp instead).
     """
-    key = _key(model_cls, ("instantaneous step", shape, Path(__file__).read_bytes()), "strain",
-               frozenset())
-    path = cache_dir() / f"rf_step_{model_cls.__name__.lower()}_{key}.py"
-    if not path.exists():
-        write_atomic(path, _limit_source(model_cls, shape))
-    module = load_module(path)
+    key = cache_key(model_cls, "instantaneous step", shape)
+    module = cached_module(f"rf_step_{model_cls.__name__.lower()}", key,
+                           lambda: _limit_source(model_cls, shape))
     variables = tuple(Variable(**v) for v in module.VARIABLES)
 
     def function(y: np.ndarray, cvec: np.ndarray) -> np.ndarray:

@@ -1,7 +1,18 @@
-"""Shared test settings: a headless matplotlib and hypothesis profiles sized for CI."""
+"""Shared test settings: an isolated code cache, a headless matplotlib and hypothesis
+profiles sized for CI."""
+
+import os
+import tempfile
 
 import matplotlib
 from hypothesis import HealthCheck, settings
+
+# The tests never touch the user's cache: unless RHEOFRAME_CACHE_DIR names one (CI and the
+# developers point it at a cache of their own), the session compiles into a temporary
+# directory, removed at exit.  Set here, at import, so that subprocesses inherit it too.
+if not os.environ.get("RHEOFRAME_CACHE_DIR"):
+    _SESSION_CACHE = tempfile.TemporaryDirectory(prefix="rheoframe-test-cache-")
+    os.environ["RHEOFRAME_CACHE_DIR"] = _SESSION_CACHE.name
 
 matplotlib.use("Agg")
 
