@@ -106,7 +106,7 @@ def _package_files() -> list[Path]:
         spec = importlib.util.find_spec(name)
         if spec is not None and spec.submodule_search_locations:
             roots.extend(Path(p).resolve() for p in spec.submodule_search_locations)
-    files = set()
+    files: set[Path] = set()
     for root in roots:
         files.update(p for p in root.rglob("*.py") if "__pycache__" not in p.parts)
     return sorted(files)

@@ -112,7 +112,7 @@ def compiled_system(model_cls: type, flow, clock: str = "strain",
     return system
 
 
-def _function(name: str, signature: str, args: tuple, system, outputs) -> str:
+def _function(name: str, signature: str, args: str, system, outputs) -> str:
     """Source of one numba function: unpack, common subexpressions, assignments."""
     import sympy as sp
     from sympy.printing.pycode import PythonCodePrinter
