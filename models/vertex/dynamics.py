@@ -15,16 +15,19 @@ import numpy as np
 from numba import prange
 
 from ._jit import kernel
-from .energy import compute_forces
 from .geometry import wrap_positions
 from .system import System
-from .t1 import t1_pass
+from .t1 import relax_topology
 
-__all__ = ["advance", "CellInversionError"]
+__all__ = ["advance", "CellInversionError", "NonFiniteStateError"]
 
 
 class CellInversionError(RuntimeError):
     """A cell area became non-positive: the step was too large for the configuration."""
+
+
+class NonFiniteStateError(FloatingPointError):
+    """Vertex positions or forces became NaN or infinite."""
 
 
 @kernel
@@ -34,62 +37,28 @@ def _move(pos, force, dt, inv_zeta, rate):
         pos[v, 1] += dt * force[v, 1] * inv_zeta
 
 
+_OK, _INVERTED, _NONFINITE = 0, 1, 2
+
+
 @kernel
 def _advance(
-    pos,
-    cell_vertices,
-    cell_sides,
-    vertex_neighbors,
-    vertex_cells,
-    lx,
-    ly,
-    strain,
-    time,
-    t_end,
-    rate,
-    frequency,
-    area0,
-    perimeter0,
-    k_area,
-    k_perimeter,
-    zeta,
-    l_c,
-    l_new,
-    dt_tilde,
-    dt_fixed,
-    dt_max,
-    max_steps,
-    stamp,
-    pass_id,
-    area,
-    perimeter,
-    force,
-    shortest,
-):
+    mesh, lx, ly, targets, rule, work, strain, time, t_end, rate, frequency, zeta, dt_tilde,
+    dt_fixed, dt_max, max_steps, pass_id,
+):  # fmt: skip
     steps = 0
     n_t1 = 0
     inv_zeta = 1.0 / zeta
+    pos = mesh.pos
     while time < t_end and steps < max_steps:
         offset = (strain * ly) % lx
-        lmin, fmax, amin = compute_forces(
-            pos, cell_vertices, cell_sides, vertex_neighbors, vertex_cells, lx, ly, offset,
-            area0, perimeter0, k_area, k_perimeter, area, perimeter, force, shortest,
-        )  # fmt: skip
-        if lmin < l_c:
-            pass_id += 1
-            done = t1_pass(
-                pos, cell_vertices, cell_sides, vertex_neighbors, vertex_cells, lx, ly, offset,
-                l_c, l_new, stamp, pass_id,
-            )  # fmt: skip
-            if done > 0:
-                n_t1 += done
-                lmin, fmax, amin = compute_forces(
-                    pos, cell_vertices, cell_sides, vertex_neighbors, vertex_cells, lx, ly,
-                    offset, area0, perimeter0, k_area, k_perimeter, area, perimeter, force,
-                    shortest,
-                )  # fmt: skip
+        lmin, fmax, amin, done, pass_id = relax_topology(
+            mesh, lx, ly, offset, targets, rule, work, pass_id
+        )
+        n_t1 += done
+        if not np.isfinite(fmax):
+            return strain, time, steps, n_t1, pass_id, _NONFINITE
         if amin <= 0.0:
-            return strain, time, steps, n_t1, pass_id, False
+            return strain, time, steps, n_t1, pass_id, _INVERTED
         if dt_fixed > 0.0:
             dt = dt_fixed
         elif fmax > 0.0:
@@ -100,12 +69,12 @@ def _advance(
         if last:
             dt = t_end - time
         gd = rate * np.cos(frequency * (time + 0.5 * dt)) if frequency > 0.0 else rate
-        _move(pos, force, dt, inv_zeta, gd)
+        _move(pos, work.force, dt, inv_zeta, gd)
         strain += gd * dt
         time = t_end if last else time + dt
         wrap_positions(pos, lx, ly, (strain * ly) % lx)
         steps += 1
-    return strain, time, steps, n_t1, pass_id, True
+    return strain, time, steps, n_t1, pass_id, _OK
 
 
 def advance(
@@ -142,19 +111,22 @@ def advance(
     ------
     CellInversionError
         If a cell area became non-positive.
+    NonFiniteStateError
+        If a force became NaN or infinite (the time and strain are in the message).
     """
     t, p = system.tissue, system.parameters
-    strain, time, steps, n_t1, system.pass_id, ok = _advance(
-        t.positions, t.cell_vertices, t.cell_sides, t.vertex_neighbors, t.vertex_cells,
-        t.box[0], t.box[1], t.strain, time, t_end, rate, frequency, system.area0,
-        system.perimeter0,
-        p.k_area, p.k_perimeter, p.zeta, p.l_c, p.l_new, p.dt_tilde,
-        0.0 if p.dt is None else p.dt, p.dt_max, max_steps, system.stamp, system.pass_id,
-        system.area, system.perimeter, system.force, system.shortest,
+    strain, time, steps, n_t1, system.pass_id, status = _advance(
+        system.mesh, t.box[0], t.box[1], system.targets, system.rule, system.work, t.strain,
+        time, t_end, rate, frequency, p.zeta, p.dt_tilde, 0.0 if p.dt is None else p.dt,
+        p.dt_max, max_steps, system.pass_id,
     )  # fmt: skip
     t.strain = strain
-    if not ok:
+    if status == _INVERTED:
         raise CellInversionError(
             f"a cell inverted at t = {time:.6g} (strain {strain:.6g}); use a smaller dt_tilde or dt"
+        )
+    if status == _NONFINITE:
+        raise NonFiniteStateError(
+            f"non-finite vertex forces (NaN or inf) at t = {time:.6g} (strain {strain:.6g})"
         )
     return time, int(steps), int(n_t1)

@@ -19,6 +19,7 @@ from numba import prange
 
 from ._jit import kernel
 from .geometry import cell_areas_perimeters, min_image
+from .state import Mesh, Targets, Work
 
 __all__ = ["energy", "vertex_forces", "compute_forces"]
 
@@ -39,9 +40,7 @@ def energy(
 
 @kernel
 def vertex_forces(
-    pos: np.ndarray,
-    vertex_neighbors: np.ndarray,
-    vertex_cells: np.ndarray,
+    mesh: Mesh,
     lx: float,
     ly: float,
     offset: float,
@@ -51,6 +50,9 @@ def vertex_forces(
     shortest: np.ndarray,
 ) -> None:
     """Fill ``force`` (N_v, 2) and each vertex's shortest edge ``shortest`` (N_v,)."""
+    pos = mesh.pos
+    vertex_neighbors = mesh.vertex_neighbors
+    vertex_cells = mesh.vertex_cells
     for v in prange(pos.shape[0]):
         xv = pos[v, 0]
         yv = pos[v, 1]
@@ -100,39 +102,26 @@ def vertex_forces(
 
 
 @kernel
-def compute_forces(
-    pos: np.ndarray,
-    cell_vertices: np.ndarray,
-    cell_sides: np.ndarray,
-    vertex_neighbors: np.ndarray,
-    vertex_cells: np.ndarray,
-    lx: float,
-    ly: float,
-    offset: float,
-    area0: np.ndarray,
-    perimeter0: np.ndarray,
-    k_area: float,
-    k_perimeter: float,
-    area: np.ndarray,
-    perimeter: np.ndarray,
-    force: np.ndarray,
-    shortest: np.ndarray,
-):
+def compute_forces(mesh: Mesh, lx: float, ly: float, offset: float, targets: Targets, work: Work):
     """Areas, perimeters and forces in place; returns ``(l_min, F_max, A_min)``.
 
     ``l_min`` is the shortest edge, ``F_max`` the largest force magnitude and ``A_min`` the
-    smallest cell area (a non-positive value means a cell has inverted).
+    smallest cell area (a non-positive value means a cell has inverted); all three are NaN if
+    a force is not finite (NaN or infinite positions).
     """
-    cell_areas_perimeters(pos, cell_vertices, cell_sides, lx, ly, offset, area, perimeter)
-    pressure = k_area * (area - area0)
-    tension = k_perimeter * (perimeter - perimeter0)
-    vertex_forces(
-        pos, vertex_neighbors, vertex_cells, lx, ly, offset, pressure, tension, force, shortest
+    area, perimeter, force, shortest = work.area, work.perimeter, work.force, work.shortest
+    cell_areas_perimeters(
+        mesh.pos, mesh.cell_vertices, mesh.cell_sides, lx, ly, offset, area, perimeter
     )
+    pressure = targets.k_area * (area - targets.area0)
+    tension = targets.k_perimeter * (perimeter - targets.perimeter0)
+    vertex_forces(mesh, lx, ly, offset, pressure, tension, force, shortest)
     f2max = 0.0
     lmin = np.inf
     for v in range(force.shape[0]):
         f2 = force[v, 0] * force[v, 0] + force[v, 1] * force[v, 1]
+        if not np.isfinite(f2):
+            return np.nan, np.nan, np.nan
         if f2 > f2max:
             f2max = f2
         if shortest[v] < lmin:

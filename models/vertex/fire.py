@@ -12,10 +12,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._jit import kernel
-from .energy import compute_forces
+from .dynamics import NonFiniteStateError
 from .geometry import wrap_positions
 from .system import System
-from .t1 import t1_pass
+from .t1 import relax_topology
 
 __all__ = ["FireResult", "minimize", "affine_shear"]
 
@@ -50,10 +50,17 @@ class FireResult:
 
 @kernel
 def _fire(
-    pos, cell_vertices, cell_sides, vertex_neighbors, vertex_cells, lx, ly, offset,
-    area0, perimeter0, k_area, k_perimeter, l_c, l_new, ftol, etol, max_steps, dt0, dt_max,
-    max_move, stamp, pass_id, area, perimeter, force, shortest,
+    mesh, lx, ly, offset, targets, rule, work, ftol, etol, max_steps, dt0, dt_max, max_move,
+    pass_id,
 ):  # fmt: skip
+    pos = mesh.pos
+    force = work.force
+    area = work.area
+    perimeter = work.perimeter
+    area0 = targets.area0
+    perimeter0 = targets.perimeter0
+    k_area = targets.k_area
+    k_perimeter = targets.k_perimeter
     nv = pos.shape[0]
     vel = np.zeros((nv, 2))
     saved = pos.copy()
@@ -63,32 +70,22 @@ def _fire(
     n_t1 = 0
     fmax = np.inf
     for step in range(max_steps):
-        lmin, fmax, amin = compute_forces(
-            pos, cell_vertices, cell_sides, vertex_neighbors, vertex_cells, lx, ly, offset,
-            area0, perimeter0, k_area, k_perimeter, area, perimeter, force, shortest,
-        )  # fmt: skip
+        lmin, fmax, amin, done, pass_id = relax_topology(
+            mesh, lx, ly, offset, targets, rule, work, pass_id
+        )
+        if not np.isfinite(fmax):
+            return False, step, n_t1, fmax, pass_id
         if amin <= 0.0:  # undo the last move and retry more gently
             pos[:] = saved
             vel[:] = 0.0
             dt *= 0.5
             n_pos = 0
             continue
-        if lmin < l_c:
-            pass_id += 1
-            done = t1_pass(
-                pos, cell_vertices, cell_sides, vertex_neighbors, vertex_cells, lx, ly, offset,
-                l_c, l_new, stamp, pass_id,
-            )  # fmt: skip
-            if done > 0:
-                n_t1 += done
-                vel[:] = 0.0
-                n_pos = 0
-                alpha = _ALPHA0
-                lmin, fmax, amin = compute_forces(
-                    pos, cell_vertices, cell_sides, vertex_neighbors, vertex_cells, lx, ly,
-                    offset, area0, perimeter0, k_area, k_perimeter, area, perimeter, force,
-                    shortest,
-                )  # fmt: skip
+        if done > 0:
+            n_t1 += done
+            vel[:] = 0.0
+            n_pos = 0
+            alpha = _ALPHA0
         if fmax < ftol:
             return True, step, n_t1, fmax, pass_id
         if etol > 0.0:
@@ -171,12 +168,13 @@ def minimize(
     """
     t = system.tissue
     converged, steps, n_t1, fmax, system.pass_id = _fire(
-        t.positions, t.cell_vertices, t.cell_sides, t.vertex_neighbors, t.vertex_cells,
-        t.box[0], t.box[1], t.offset, system.area0, system.perimeter0,
-        system.parameters.k_area, system.parameters.k_perimeter, system.parameters.l_c,
-        system.parameters.l_new, ftol, etol, max_steps, dt0, dt_max, max_move, system.stamp,
-        system.pass_id, system.area, system.perimeter, system.force, system.shortest,
+        system.mesh, t.box[0], t.box[1], t.offset, system.targets, system.rule, system.work,
+        ftol, etol, max_steps, dt0, dt_max, max_move, system.pass_id,
     )  # fmt: skip
+    if not np.isfinite(fmax):
+        raise NonFiniteStateError(
+            f"non-finite vertex forces (NaN or inf) during FIRE at strain {t.strain:.6g}"
+        )
     return FireResult(bool(converged), int(steps), int(n_t1), float(fmax))
 
 

@@ -17,7 +17,7 @@ __all__ = [
     "min_image",
     "wrap_positions",
     "cell_areas_perimeters",
-    "cell_shape_sums",
+    "cell_shapes",
 ]
 
 
@@ -86,28 +86,51 @@ def cell_areas_perimeters(
 
 
 @kernel
-def cell_shape_sums(
+def cell_shapes(
     pos: np.ndarray,
     cell_vertices: np.ndarray,
     cell_sides: np.ndarray,
     lx: float,
     ly: float,
     offset: float,
-) -> np.ndarray:
-    """Per-cell edge sums ``M^c_ij = sum_{e in c} l_i l_j / |l|``, shape (N_c, 2, 2).
+    area: np.ndarray,
+    perimeter: np.ndarray,
+    sums: np.ndarray,
+) -> None:
+    """One walk over every cell's edges: fill ``area``, ``perimeter`` (N_c,) and the edge sums
+    ``sums[c] = M^c_ij = sum_{e in c} l_i l_j / |l|`` (N_c, 2, 2).
 
     The paper's shape tensor is ``sigma^c = M^c / nu_c``; ``trace M^c = P_c``.
     """
-    out = np.zeros((cell_sides.shape[0], 2, 2))
     for c in prange(cell_sides.shape[0]):
         n = cell_sides[c]
+        first = cell_vertices[c, 0]
+        prev = first
+        rx = 0.0
+        ry = 0.0
+        a = 0.0
+        p = 0.0
+        mxx = 0.0
+        mxy = 0.0
+        myy = 0.0
         for k in range(n):
-            i = cell_vertices[c, k]
-            j = cell_vertices[c, k + 1] if k + 1 < n else cell_vertices[c, 0]
-            dx, dy = min_image(pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], lx, ly, offset)
-            inv = 1.0 / np.sqrt(dx * dx + dy * dy)
-            out[c, 0, 0] += dx * dx * inv
-            out[c, 0, 1] += dx * dy * inv
-            out[c, 1, 1] += dy * dy * inv
-        out[c, 1, 0] = out[c, 0, 1]
-    return out
+            nxt = cell_vertices[c, k + 1] if k + 1 < n else first
+            dx, dy = min_image(
+                pos[nxt, 0] - pos[prev, 0], pos[nxt, 1] - pos[prev, 1], lx, ly, offset
+            )
+            a += rx * dy - dx * ry
+            length = np.sqrt(dx * dx + dy * dy)
+            p += length
+            inv = 1.0 / length
+            mxx += dx * dx * inv
+            mxy += dx * dy * inv
+            myy += dy * dy * inv
+            rx += dx
+            ry += dy
+            prev = nxt
+        area[c] = 0.5 * a
+        perimeter[c] = p
+        sums[c, 0, 0] = mxx
+        sums[c, 0, 1] = mxy
+        sums[c, 1, 0] = mxy
+        sums[c, 1, 1] = myy

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable
 from pathlib import Path
 
@@ -11,13 +12,18 @@ from rheoframe.flow import Flow, FlowHistory
 from rheoframe.material import Material, SteadyState
 from rheoframe.response import Response
 
+from .checkpoint import check_writable, load_checkpoint
 from .fire import FireResult, minimize
+from .observables import ORIENTATIONS
 from .parameters import VertexParameters
-from .run import run_shear
+from .run import check_resume, run_shear
+from .steady import steady_window, window_mean
 from .system import System
 from .tiling import Tissue, random_tiling
 
 __all__ = ["VertexModel"]
+
+_log = logging.getLogger("rheoframe.vertex")
 
 
 class VertexModel(Material):
@@ -42,10 +48,16 @@ class VertexModel(Material):
         (>= 0; reached above the transition).
     relax_max_steps : int
         FIRE iteration limit for the rest state (>= 1).
+    orientation : str
+        Normalisation of the ``orientation`` output, a key of
+        :data:`~rheoframe.models.vertex.observables.ORIENTATIONS`: ``"paper"`` (default,
+        ``(1/nu_c) sum_e l t t`` as the paper writes it), ``"edge_sum"`` (no ``1/nu_c``) or
+        ``"shape_index"`` (``1/sqrt(A_c)``: trace = the cell shape index).  Every response
+        also carries all three as ``orientation_<name>``.
     **physics
         Further :class:`VertexParameters` (``k_area``, ``k_perimeter``, ``small_area``,
-        ``large_area``, ``area_per_cell``, ``zeta``, ``l_c``, ``l_new``, ``dt_tilde``,
-        ``dt_max``, ``dt``).
+        ``large_area``, ``area_per_cell``, ``zeta``, ``l_c``, ``l_new``, ``t1_rule``,
+        ``l_force``, ``dt_tilde``, ``dt_max``, ``dt``).
 
     Examples
     --------
@@ -63,7 +75,8 @@ class VertexModel(Material):
         relax_ftol: float = 1e-8,
         relax_etol: float = 1e-12,
         relax_max_steps: int = 200_000,
-        **physics: float,
+        orientation: str = "paper",
+        **physics: float | str,
     ) -> None:
         if int(n_cells) != n_cells or n_cells < 16:
             raise ValueError(f"n_cells must be an integer >= 16, got {n_cells!r}")
@@ -75,6 +88,11 @@ class VertexModel(Material):
             raise ValueError(f"relax_etol must be >= 0, got {relax_etol!r}")
         if int(relax_max_steps) != relax_max_steps or relax_max_steps < 1:
             raise ValueError(f"relax_max_steps must be an integer >= 1, got {relax_max_steps!r}")
+        if orientation not in ORIENTATIONS:
+            raise ValueError(
+                f"orientation must be one of {sorted(ORIENTATIONS)}, got {orientation!r}"
+            )
+        self.orientation = orientation
         self.physics = VertexParameters(p0=p0, **physics)
         self.n_cells = int(n_cells)
         self.seed = int(seed)
@@ -82,8 +100,8 @@ class VertexModel(Material):
         self._rest: tuple[Tissue, FireResult] | None = None
 
     @property
-    def parameters(self) -> dict[str, float]:
-        """All parameters by name (physics, ``n_cells``, ``seed``, relaxation settings)."""
+    def parameters(self) -> dict[str, float | str]:
+        """All parameters by name (physics, ``n_cells``, ``seed``, relaxation, orientation)."""
         ftol, etol, max_steps = self._relax
         return dict(
             self.physics.to_dict(),
@@ -92,6 +110,7 @@ class VertexModel(Material):
             relax_ftol=ftol,
             relax_etol=etol,
             relax_max_steps=max_steps,
+            orientation=self.orientation,
         )
 
     def rest_state(self) -> tuple[Tissue, FireResult]:
@@ -132,8 +151,21 @@ class VertexModel(Material):
             Increasing output times ``>= 0``.
         progress : bool
             Show a ``tqdm`` progress bar.
-        checkpoint, checkpoint_interval, resume, callback
-            See :func:`~rheoframe.models.vertex.run.run_shear`.
+        checkpoint : str or Path, optional
+            Checkpoint file (``.npz``), checked writable before the run starts and written as
+            soon as the rest state exists, every ``checkpoint_interval`` wall seconds, at the
+            end and on Ctrl-C (see :func:`~rheoframe.models.vertex.run.run_shear`).
+        checkpoint_interval : float
+            Wall seconds between checkpoints (>= 0, default 60).
+        resume : bool
+            Continue from ``checkpoint`` (required) if the file exists, without rebuilding
+            the rest state: the result is bit for bit that of an uninterrupted run.  The file
+            must belong to this run (same model, parameters and flow; its output times a
+            prefix of ``times``), else ``ValueError``; a damaged file raises
+            :class:`~rheoframe.models.vertex.checkpoint.CheckpointError`.  A missing file
+            starts the run from the rest state (``info["resumed_from"]`` is then ``None``).
+        callback : callable, optional
+            Called as ``callback(index, record)`` after each output.
         **options
             Options of other materials (e.g. solver ``events``) are not supported and raise
             ``ValueError``.
@@ -143,23 +175,59 @@ class VertexModel(Material):
         Response
             ``stress`` (n, 2, 2); fields ``perimeter`` (mean shape index), ``orientation``
             (n, 2, 2, cell-averaged shape tensor), ``t1_count`` (cumulative), ``energy`` (per
-            cell), ``steps`` (cumulative) and ``paper_stress`` (n, 2, 2, the paper's
-            ``(1/N) sum F x`` form, equal to ``-(A_box / N_v) stress``).
+            cell), ``steps`` (cumulative), ``paper_stress`` (n, 2, 2, the paper's
+            ``(1/N) sum F x`` form, equal to ``-(A_box / N_v) stress``) and
+            ``orientation_<name>`` (n, 2, 2) for every normalisation.
+
+        Raises
+        ------
+        NonFiniteStateError
+            If the state turns NaN or inf (names the time and strain; the last checkpoint
+            is kept).
         """
         if options:
             raise ValueError(f"VertexModel.respond does not support options {sorted(options)}")
         if np.asarray(flow.shape, dtype=float).tolist() != [[0.0, 1.0], [0.0, 0.0]]:
             raise ValueError(f"VertexModel supports only simple shear flows, got {flow.kind!r}")
         times = np.asarray(times, dtype=float)
-        if times.ndim != 1 or times.size == 0 or times[0] < 0 or np.any(np.diff(times) <= 0):
-            raise ValueError("times must be a non-empty increasing 1-D array with times[0] >= 0")
-        tissue, relax = self.rest_state()
-        system = System(tissue, self.physics)
+        if (
+            times.ndim != 1
+            or times.size == 0
+            or not np.all(np.isfinite(times))
+            or times[0] < 0
+            or np.any(np.diff(times) <= 0)
+        ):
+            raise ValueError("times must be a non-empty increasing 1-D array of finite values >= 0")
+        if not (np.isfinite(checkpoint_interval) and checkpoint_interval >= 0):
+            raise ValueError(
+                f"checkpoint_interval must be a finite number of seconds >= 0, "
+                f"got {checkpoint_interval!r}"
+            )
         header = {"model": "VertexModel", "parameters": self.parameters, "flow": flow.to_dict()}
+        resumed = None
+        if resume:
+            if checkpoint is None:
+                raise ValueError("resume=True needs checkpoint=PATH")
+            if Path(checkpoint).exists():
+                resumed = load_checkpoint(checkpoint)
+                check_resume(dict(header, times=times.tolist()), checkpoint, resumed[3])
+            else:
+                _log.info("no checkpoint at %s: starting from the rest state", checkpoint)
+        if checkpoint is not None:
+            check_writable(checkpoint)
+        if resumed is not None:  # the rest state is not rebuilt
+            system = System(resumed[0], self.physics)
+            rest_info = resumed[3].get("rest_state")
+        else:
+            tissue, relax = self.rest_state()
+            system = System(tissue, self.physics)
+            rest_info = {"converged": relax.converged, "fire_steps": relax.steps}
+        header["rest_state"] = rest_info
         schedule = ()
         if isinstance(flow, FlowHistory):
-            schedule = tuple((float(end), f.rate)
-                             for end, f in zip(flow.ends(), flow.segments, strict=True))
+            schedule = tuple(
+                (float(end), f.rate) for end, f in zip(flow.ends(), flow.segments, strict=True)
+            )
         records, info = run_shear(
             system,
             flow.segments[0].rate if schedule else flow.rate,
@@ -169,17 +237,17 @@ class VertexModel(Material):
             progress=progress,
             checkpoint=checkpoint,
             checkpoint_interval=checkpoint_interval,
-            resume=resume,
+            resumed=resumed,
             callback=callback,
             frequency=flow.frequency or 0.0,
+            orientation=self.orientation,
         )
-        info["rest_state"] = {"converged": relax.converged, "fire_steps": relax.steps}
+        info["rest_state"] = rest_info
+        names = ("perimeter", "orientation", "t1_count", "energy", "steps", "paper_stress")
+        names += tuple(f"orientation_{name}" for name in ORIENTATIONS)
         return Response(
             stress=records["stress"],
-            fields={
-                k: records[k]
-                for k in ("perimeter", "orientation", "t1_count", "energy", "steps", "paper_stress")
-            },
+            fields={k: records[k] for k in names},
             parameters=self.parameters,
             model="VertexModel",
             flow=flow.to_dict(),
@@ -189,65 +257,75 @@ class VertexModel(Material):
         )
 
     def steady_state(
-        self, flow: Flow, *, strain: float = 10.0, n: int = 201, progress: bool = False
+        self,
+        flow: Flow,
+        *,
+        strain: float = 10.0,
+        n: int = 201,
+        progress: bool = False,
+        checkpoint: str | Path | None = None,
+        **run_options,
     ) -> SteadyState:
         """Steady shear state measured from a startup run to ``strain``.
 
-        The run is output at ``n`` equally spaced strains.  The transient is the longest
-        leading stretch (at most the first half) whose removal leaves the running average of
-        the shear stress within two standard errors of the second half's average; the steady
-        values are averages over the rest, with standard errors from 5 block averages.
+        The run is output at ``n`` equally spaced strains.  The steady window starts where
+        automated equilibration detection (:func:`~rheoframe.models.vertex.steady.steady_window`,
+        pymbar's ``detect_equilibration``) puts the end of the transient of the shear stress:
+        the loading ramp and the overshoot are discarded.  The steady values are window
+        averages; ``stress_error`` is their standard error from the statistical inefficiency
+        (integrated autocorrelation time) of each stress component over the window.
 
         Parameters
         ----------
         flow : Flow
             Simple shear with a nonzero rate.
         strain : float
-            Total strain of the run (> 0).
+            Total strain of the run (finite, > 0).
         n : int
             Number of outputs (>= 20).
         progress : bool
             Show a progress bar.
+        checkpoint : str or Path, optional
+            Checkpoint file of the run; the rate is added to its name
+            (``run.npz`` -> ``run.rate0.01.npz``), so that one path serves a whole flow curve.
+        **run_options
+            ``checkpoint_interval``, ``resume``, ``callback``: passed to :meth:`respond`.
+
+        Returns
+        -------
+        SteadyState
+            ``stress`` and ``stress_error`` (2, 2); fields ``perimeter``, ``orientation``
+            (and ``orientation_<name>``), ``energy``, ``t1_rate`` (T1s per cell per unit
+            strain), ``transient_strain`` (strain at the window start), ``window_samples``.
         """
-        if flow.rate == 0 or flow.frequency is not None:
+        if flow.rate == 0 or flow.frequency is not None or isinstance(flow, FlowHistory):
             raise ValueError("steady_state needs a steady flow with a nonzero shear rate")
-        if not strain > 0 or n < 20:
-            raise ValueError(f"need strain > 0 and n >= 20, got strain={strain!r}, n={n!r}")
-        times = np.linspace(0.0, strain / abs(flow.rate), n)
-        response = self.respond(flow, times, progress=progress)
-        start = _steady_start(response.shear_stress)
+        if not (np.isfinite(strain) and strain > 0):
+            raise ValueError(f"strain must be a finite number > 0, got {strain!r}")
+        if int(n) != n or n < 20:
+            raise ValueError(f"n must be an integer >= 20, got {n!r}")
+        times = np.linspace(0.0, strain / abs(flow.rate), int(n))
+        if checkpoint is not None:
+            path = Path(checkpoint)
+            checkpoint = path.with_name(f"{path.stem}.rate{flow.rate:.6g}{path.suffix}")
+        response = self.respond(
+            flow, times, progress=progress, checkpoint=checkpoint, **run_options
+        )
+        start = steady_window(response.shear_stress)
         window = slice(start, None)
-        blocks = np.array_split(np.arange(start, n), 5)
-
-        def mean_err(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            means = np.array([x[b].mean(axis=0) for b in blocks])
-            return x[window].mean(axis=0), means.std(axis=0, ddof=1) / np.sqrt(len(blocks))
-
-        sig, sig_err = mean_err(response.stress)
+        sig, sig_err = window_mean(response.stress[window])
         t1 = response["t1_count"]
         gamma = response.strain
-        return SteadyState(
-            stress=sig,
-            fields={
-                "perimeter": np.asarray(response["perimeter"][window].mean()),
-                "orientation": response["orientation"][window].mean(axis=0),
-                "energy": np.asarray(response["energy"][window].mean()),
-                "t1_rate": np.asarray(
-                    (t1[-1] - t1[start]) / (abs(gamma[-1] - gamma[start]) * self.n_cells)
-                ),
-                "transient_strain": np.asarray(abs(gamma[start])),
-            },
-            stress_error=sig_err,
-            method="simulation",
+        fields = {
+            name: response[name][window].mean(axis=0)
+            for name in ("perimeter", "energy", "orientation")
+            + tuple(f"orientation_{o}" for o in ORIENTATIONS)
+        }
+        fields.update(
+            t1_rate=np.asarray(
+                (t1[-1] - t1[start]) / (abs(gamma[-1] - gamma[start]) * self.n_cells)
+            ),
+            transient_strain=np.asarray(abs(gamma[start])),
+            window_samples=np.asarray(float(n - start)),
         )
-
-
-def _steady_start(series: np.ndarray) -> int:
-    """First index of the steady window of a time series (see ``steady_state``).
-
-    ``start = n // 2`` always qualifies (its window is the second half itself).
-    """
-    n = series.size
-    tail = series[n // 2 :]
-    err = tail.std(ddof=1) / np.sqrt(5)
-    return next(s for s in range(n // 2 + 1) if abs(series[s:].mean() - tail.mean()) <= 2 * err)
+        return SteadyState(stress=sig, fields=fields, stress_error=sig_err, method="simulation")

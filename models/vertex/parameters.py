@@ -33,7 +33,14 @@ class VertexParameters:
     l_c : float
         T1 threshold edge length (> 0; the paper: 0.01).
     l_new : float
-        Edge length after a T1 (> ``l_c``; default ``1.5 l_c``).
+        Edge length after a T1 (> ``l_c``; default ``1.5 l_c``, Chaste's choice).
+    t1_rule : str
+        ``"energy"`` (default): a T1 is kept only if it lowers the energy of the four cells
+        involved (edges shorter than ``l_force`` are flipped regardless); ``"always"``: every
+        edge below ``l_c`` is flipped (the paper's text, prone to flipping straight back).
+    l_force : float
+        Under ``t1_rule="energy"``, edges shorter than this are flipped whatever the energy
+        (``0 <= l_force < l_c``; default ``None``: ``0.2 l_c``).
     dt_tilde : float
         Adaptive step factor in ``dt = dt_tilde l_min / F_max`` (> 0; the paper: 0.01).
     dt_max : float
@@ -51,6 +58,8 @@ class VertexParameters:
     zeta: float = 1.0
     l_c: float = 0.01
     l_new: float = 0.015
+    t1_rule: str = "energy"
+    l_force: float | None = None
     dt_tilde: float = 0.01
     dt_max: float = 0.05
     dt: float | None = None
@@ -74,6 +83,13 @@ class VertexParameters:
             object.__setattr__(self, name, float(value))
         if self.l_new <= self.l_c:
             raise ValueError(f"l_new must be > l_c = {self.l_c}, got {self.l_new}")
+        if self.t1_rule not in ("energy", "always"):
+            raise ValueError(f"t1_rule must be 'energy' or 'always', got {self.t1_rule!r}")
+        if self.l_force is None:
+            object.__setattr__(self, "l_force", 0.2 * self.l_c)
+        if not (np.isfinite(self.l_force) and 0 <= self.l_force < self.l_c):
+            raise ValueError(f"l_force must be in [0, l_c = {self.l_c}), got {self.l_force!r}")
+        object.__setattr__(self, "l_force", float(self.l_force))
         if self.dt is not None:
             _positive("dt", self.dt)
             object.__setattr__(self, "dt", float(self.dt))

@@ -16,7 +16,7 @@ from rheoframe.response import Response
 
 from .fire import affine_shear, minimize
 from .model import VertexModel
-from .observables import measure, virial_stress
+from .observables import ORIENTATIONS, measure
 
 __all__ = ["QuasistaticShear"]
 
@@ -71,15 +71,15 @@ class QuasistaticShear:
             result = minimize(system, self.ftol, 0.0, self.max_steps)
             t1_count += result.n_t1
             steps += result.steps
-            obs = measure(system)
+            obs = measure(system, material.orientation)
             obs.update(
-                paper_stress=virial_stress(system),
                 t1_count=t1_count,
                 steps=steps,
                 converged=float(result.converged),
             )
             rows.append(obs)
         names = ("perimeter", "orientation", "t1_count", "energy", "steps", "paper_stress")
+        names += tuple(f"orientation_{name}" for name in ORIENTATIONS)
         return Response(
             stress=np.array([r["stress"] for r in rows]),
             fields={k: np.array([r[k] for r in rows]) for k in (*names, "converged")},

@@ -5,6 +5,11 @@ Observables are computed only at the output times.  The compiled integrator runs
 is updated, periodic checkpoints are written and Ctrl-C is honoured: SIGINT is deferred to the
 next chunk boundary, where a consistent checkpoint is written before ``KeyboardInterrupt`` is
 re-raised.  Resuming from a checkpoint reproduces the uninterrupted run bit for bit.
+
+With a checkpoint file the first checkpoint is written as soon as the run starts (the rest
+state exists), then every ``checkpoint_interval`` wall seconds and at the end.  A run whose
+state turns NaN or inf stops with :class:`~rheoframe.models.vertex.dynamics.NonFiniteStateError`
+naming the time and strain; the last (finite) checkpoint is kept.
 """
 
 from __future__ import annotations
@@ -19,9 +24,9 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
-from .checkpoint import load_checkpoint, save_checkpoint
-from .dynamics import advance
-from .observables import measure, virial_stress
+from .checkpoint import save_checkpoint
+from .dynamics import NonFiniteStateError, advance
+from .observables import measure
 from .system import System
 
 __all__ = ["run_shear"]
@@ -45,19 +50,32 @@ def _deferred_sigint():
         signal.signal(signal.SIGINT, previous)
 
 
-def _record(system: System, time: float, t1_count: int, steps: int) -> dict:
-    obs = measure(system)
-    return {
-        "time": time,
-        "strain": system.tissue.strain,
-        "stress": obs["stress"],
-        "orientation": obs["orientation"],
-        "perimeter": obs["perimeter"],
-        "energy": obs["energy"],
-        "t1_count": t1_count,
-        "steps": steps,
-        "paper_stress": virial_stress(system),
-    }
+#: Header keys that may differ between a checkpoint and the run resuming it.
+_VOLATILE = ("times", "format", "counters", "rest_state")
+
+
+def _record(system: System, time: float, t1_count: int, steps: int, orientation: str) -> dict:
+    obs = measure(system, orientation)
+    bad = [k for k, v in obs.items() if not np.all(np.isfinite(v))]
+    if bad or not np.isfinite(system.tissue.strain):
+        raise NonFiniteStateError(
+            f"non-finite {', '.join(bad) or 'strain'} at t = {time:.6g} "
+            f"(strain {system.tissue.strain:.6g})"
+        )
+    return dict(time=time, strain=system.tissue.strain, t1_count=t1_count, steps=steps, **obs)
+
+
+def check_resume(header: dict, checkpoint: str | Path, saved: dict) -> None:
+    """Raise ``ValueError`` unless checkpoint header ``saved`` belongs to the run ``header``.
+
+    The runs must agree on everything but the output times, of which the checkpoint may
+    hold a prefix.
+    """
+    new = {k: v for k, v in header.items() if k not in _VOLATILE}
+    old = {k: v for k, v in saved.items() if k not in _VOLATILE}
+    n_old = len(saved["times"])
+    if old != new or saved["times"] != list(header["times"][:n_old]):
+        raise ValueError(f"{checkpoint} belongs to a different run")
 
 
 def run_shear(
@@ -71,8 +89,9 @@ def run_shear(
     progress: bool = False,
     checkpoint: str | Path | None = None,
     checkpoint_interval: float = 60.0,
-    resume: bool = False,
+    resumed: tuple | None = None,
     callback: Callable[[int, dict], None] | None = None,
+    orientation: str = "paper",
     chunk_steps: int = 2000,
 ) -> tuple[dict[str, np.ndarray], dict]:
     """Shear ``system`` at ``rate`` from ``t = 0`` and record observables at ``times``.
@@ -80,14 +99,14 @@ def run_shear(
     Parameters
     ----------
     system : System
-        Starting configuration at ``t = 0`` (updated in place).
+        Starting configuration: the rest state at ``t = 0``, or the checkpoint's configuration
+        when ``resumed`` is given (updated in place).
     rate : float
         Shear rate ``gd`` (1/time), or its amplitude when ``frequency > 0``.
     times : ndarray, shape (n,)
         Increasing output times ``>= 0``.
     header : dict
-        JSON-serialisable run description stored in checkpoints; a resumed checkpoint must
-        carry the same header (apart from output times, of which it may hold a prefix).
+        JSON-serialisable run description stored in checkpoints.
     frequency : float
         Angular frequency of a harmonic rate ``rate cos(frequency t)``; 0 for constant.
     schedule : tuple of (end time, rate)
@@ -96,12 +115,17 @@ def run_shear(
     progress : bool
         Show a ``tqdm`` bar (time reached, strain, steps/s).
     checkpoint : path, optional
-        Checkpoint file, written every ``checkpoint_interval`` wall seconds, at the end and on
-        Ctrl-C.
-    resume : bool
-        Continue from ``checkpoint`` if it exists.
+        Checkpoint file, written at the start, every ``checkpoint_interval`` wall seconds, at
+        the end and on Ctrl-C.
+    checkpoint_interval : float
+        Wall seconds between checkpoints (>= 0).
+    resumed : (tissue, time, records, header), optional
+        A loaded checkpoint of this run (see :func:`check_resume`) to continue from.
     callback : callable, optional
         Called as ``callback(index, record)`` after each output.
+    orientation : str
+        Normalisation of the ``orientation`` output (see
+        :data:`~rheoframe.models.vertex.observables.ORIENTATIONS`).
     chunk_steps : int
         Integrator steps between returns to Python.
 
@@ -109,32 +133,41 @@ def run_shear(
     -------
     records : dict of str to ndarray
         One entry per output time: ``time``, ``strain``, ``stress``, ``orientation``,
-        ``perimeter``, ``energy``, ``t1_count``, ``steps`` and ``paper_stress``.
+        ``orientation_<name>`` for every normalisation, ``perimeter``, ``energy``,
+        ``t1_count``, ``steps`` and ``paper_stress``.
     info : dict
-        ``steps``, ``t1_count``, ``wall_time`` (s) and ``resumed_from`` (output index or None).
+        ``steps``, ``t1_count``, ``t1_refused`` (T1s undone by the energy check in this
+        process), ``wall_time`` (s) and ``resumed_from`` (output index or None).
+
+    Raises
+    ------
+    NonFiniteStateError
+        If the state becomes NaN or inf (the message names the time and strain).
     """
     times = np.asarray(times, dtype=float)
     header = dict(header, times=times.tolist())
     rows: list[dict] = []
-    time, t1_count, steps, resumed = 0.0, 0, 0, None
-    if resume and checkpoint is not None and Path(checkpoint).exists():
-        tissue, time, saved, old = load_checkpoint(checkpoint)
-        n_old = len(old["times"])
-        if {k: v for k, v in old.items() if k not in ("times", "format", "counters")} != {
-            k: v for k, v in header.items() if k != "times"
-        } or old["times"] != header["times"][:n_old]:
-            raise ValueError(f"{checkpoint} belongs to a different run")
-        system.tissue = tissue
+    time, t1_count, steps, resumed_from = 0.0, 0, 0, None
+    if resumed is not None:
+        _, time, saved, old = resumed
         t1_count, steps, n_rows = old["counters"]
         rows = [{k: saved[k][i] for k in saved} for i in range(n_rows)]
-        resumed = n_rows
+        resumed_from = n_rows
     start = _clock.perf_counter()
     last_save = start
 
     def save() -> None:
+        if not np.all(np.isfinite(system.tissue.positions)):
+            raise NonFiniteStateError(
+                f"non-finite vertex positions at t = {time:.6g} "
+                f"(strain {system.tissue.strain:.6g}); the last checkpoint {checkpoint} is kept"
+            )
         records = {k: np.array([r[k] for r in rows]) for k in rows[0]} if rows else {}
-        meta = dict(header, counters=[t1_count, steps, len(rows)])
+        meta = dict(header, counters=[int(t1_count), int(steps), len(rows)])
         save_checkpoint(checkpoint, system.tissue, time, records, meta)
+
+    if checkpoint is not None and resumed is None:
+        save()
 
     def stop_if(hit: bool) -> None:
         if hit:
@@ -155,14 +188,18 @@ def run_shear(
                 t0, s0 = time, steps
                 wall0 = _clock.perf_counter()
                 target, now_rate = times[index], rate
-                for end, segment_rate in schedule:      # the segment in force at ``time``
+                for end, segment_rate in schedule:  # the segment in force at ``time``
                     now_rate = segment_rate
                     if time < end:
                         target = min(target, end)
                         break
-                time, done, n_t1 = advance(
-                    system, time, target, now_rate, chunk_steps, frequency
-                )
+                try:
+                    time, done, n_t1 = advance(
+                        system, time, target, now_rate, chunk_steps, frequency
+                    )
+                except NonFiniteStateError as exc:
+                    kept = f"; the last checkpoint {checkpoint} is kept" if checkpoint else ""
+                    raise NonFiniteStateError(f"{exc}{kept}") from None
                 steps += done
                 t1_count += n_t1
                 rate_steps = (steps - s0) / max(_clock.perf_counter() - wall0, 1e-9)
@@ -173,7 +210,7 @@ def run_shear(
                     save()
                     last_save = now
                 stop_if(interrupt["hit"])
-            rows.append(_record(system, time, t1_count, steps))
+            rows.append(_record(system, time, t1_count, steps, orientation))
             if callback is not None:
                 callback(index, rows[-1])
             stop_if(interrupt["hit"])
@@ -183,7 +220,8 @@ def run_shear(
     info = {
         "steps": int(steps),
         "t1_count": int(t1_count),
+        "t1_refused": int(system.work.counters[0]),
         "wall_time": _clock.perf_counter() - start,
-        "resumed_from": resumed,
+        "resumed_from": resumed_from,
     }
     return records, info

@@ -1,4 +1,4 @@
-"""A tissue bound to its parameters, with the scratch arrays the kernels fill."""
+"""A tissue bound to its parameters, with the bundles and scratch arrays the kernels take."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ import numpy as np
 
 from .energy import compute_forces, energy
 from .parameters import VertexParameters
+from .state import Mesh, T1Rule, Targets, Work
 from .tiling import Tissue
 
 __all__ = ["System"]
@@ -23,58 +24,79 @@ class System:
 
     Attributes
     ----------
-    area0, perimeter0 : ndarray, shape (N_c,)
-        Target areas ``A0_c`` and perimeters ``P0_c``.
-    area, perimeter : ndarray, shape (N_c,)
-        Cell areas and perimeters at the last force evaluation.
-    force : ndarray, shape (N_v, 2)
-        Vertex forces ``-dE/dx`` at the last force evaluation.
-    shortest : ndarray, shape (N_v,)
-        Shortest edge at each vertex at the last force evaluation.
-    stamp : ndarray of int64, shape (N_c,)
-        T1 bookkeeping (pass in which each cell last changed).
+    targets : Targets
+        Target areas ``A0_c`` and perimeters ``P0_c`` (N_c,), ``kA`` and ``kP``.
+    rule : T1Rule
+        The T1 rule (threshold, new edge length, energy check).
+    work : Work
+        Areas, perimeters (N_c,), forces (N_v, 2) and shortest edge per vertex (N_v,) at the
+        last force evaluation; T1 stamps and counters.
     pass_id : int
-        Number of T1 passes run so far (only ever compared with ``stamp``).
+        Number of T1 passes run so far (only ever compared with ``work.stamp``).
     """
 
     def __init__(self, tissue: Tissue, parameters: VertexParameters) -> None:
         self.tissue = tissue
         self.parameters = parameters
-        self.area0 = parameters.target_areas(tissue.cell_types)
-        self.perimeter0 = parameters.target_perimeters(tissue.cell_types)
-        self.area = np.zeros(tissue.n_cells)
-        self.perimeter = np.zeros(tissue.n_cells)
-        self.force = np.zeros((tissue.n_vertices, 2))
-        self.shortest = np.zeros(tissue.n_vertices)
-        self.stamp = np.zeros(tissue.n_cells, dtype=np.int64)
+        p = parameters
+        self.targets = Targets(
+            p.target_areas(tissue.cell_types), p.target_perimeters(tissue.cell_types),
+            p.k_area, p.k_perimeter,
+        )  # fmt: skip
+        self.rule = T1Rule(p.l_c, p.l_new, p.t1_rule == "energy", p.l_force)
+        self.work = Work(
+            np.zeros(tissue.n_cells),
+            np.zeros(tissue.n_cells),
+            np.zeros((tissue.n_vertices, 2)),
+            np.zeros(tissue.n_vertices),
+            np.zeros(tissue.n_cells, dtype=np.int64),
+            np.zeros(1, dtype=np.int64),
+        )
         self.pass_id = 0
+
+    @property
+    def mesh(self) -> Mesh:
+        """The tissue's positions and topology tables, bundled for the kernels."""
+        t = self.tissue
+        return Mesh(t.positions, t.cell_vertices, t.cell_sides, t.vertex_neighbors, t.vertex_cells)
+
+    @property
+    def area0(self) -> np.ndarray:
+        """Target areas ``A0_c`` (N_c,)."""
+        return self.targets.area0
+
+    @property
+    def perimeter0(self) -> np.ndarray:
+        """Target perimeters ``P0_c`` (N_c,)."""
+        return self.targets.perimeter0
+
+    @property
+    def area(self) -> np.ndarray:
+        """Cell areas (N_c,) at the last force evaluation."""
+        return self.work.area
+
+    @property
+    def perimeter(self) -> np.ndarray:
+        """Cell perimeters (N_c,) at the last force evaluation."""
+        return self.work.perimeter
+
+    @property
+    def force(self) -> np.ndarray:
+        """Vertex forces ``-dE/dx`` (N_v, 2) at the last force evaluation."""
+        return self.work.force
+
+    @property
+    def stamp(self) -> np.ndarray:
+        """T1 bookkeeping: pass in which each cell last changed (N_c,)."""
+        return self.work.stamp
 
     def compute(self) -> tuple[float, float, float]:
         """Evaluate areas, perimeters and forces; returns ``(l_min, F_max, A_min)``."""
-        t, p = self.tissue, self.parameters
-        return compute_forces(
-            t.positions,
-            t.cell_vertices,
-            t.cell_sides,
-            t.vertex_neighbors,
-            t.vertex_cells,
-            t.box[0],
-            t.box[1],
-            t.offset,
-            self.area0,
-            self.perimeter0,
-            p.k_area,
-            p.k_perimeter,
-            self.area,
-            self.perimeter,
-            self.force,
-            self.shortest,
-        )
+        t = self.tissue
+        return compute_forces(self.mesh, t.box[0], t.box[1], t.offset, self.targets, self.work)
 
     def energy(self) -> float:
         """Total energy ``E`` of the current configuration (recomputes the geometry)."""
         self.compute()
-        p = self.parameters
-        return energy(
-            self.area, self.perimeter, self.area0, self.perimeter0, p.k_area, p.k_perimeter
-        )
+        t = self.targets
+        return energy(self.area, self.perimeter, t.area0, t.perimeter0, t.k_area, t.k_perimeter)

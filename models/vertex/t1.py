@@ -11,6 +11,16 @@ A T1 is refused when ``T`` or ``B`` would drop below 3 sides, ``L`` or ``R`` wou
 ``MAX_SIDES``, the four cells are not distinct, a cell already changed in this pass
 (at most one T1 per cell per pass), or the new configuration would leave one of the four
 cells with a non-positive area (it is then undone).
+
+With the energy check (:class:`~rheoframe.models.vertex.state.T1Rule`, the default) a T1 is
+also undone unless it lowers the energy of the four cells, ``E_after < E_before``, the new
+edge at ``l_new`` against the short edge as it is.  A four-fold vertex whose both resolutions
+are contractile then stays unflipped instead of flipping back and forth ("ping-pong"); the
+flip back of a fresh edge needs it to shrink from ``l_new`` to below ``l_c`` (hysteresis) and to
+lower the energy again.  An edge shorter than ``l_force`` is flipped regardless (the trivalent
+tables cannot hold the four-fold vertex, and a vanishing edge would stall the adaptive step).
+
+:func:`relax_topology` is the one force -> T1 -> force block that dynamics and FIRE share.
 """
 
 from __future__ import annotations
@@ -18,10 +28,13 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ._jit import kernel
+from .energy import compute_forces
 from .geometry import min_image
+from .state import Mesh, T1Rule, Targets, Work
 from .tiling import MAX_SIDES
 
-__all__ = ["t1_pass"]
+__all__ = ["t1_pass", "relax_topology"]
 
 
 @njit(cache=True)
@@ -55,20 +68,26 @@ def _insert_before(
 
 
 @njit(cache=True)
-def _cell_area(pos, cell_vertices, cell_sides, c, lx, ly, offset) -> float:
+def _cell_energy(pos, cell_vertices, cell_sides, c, lx, ly, offset, targets) -> tuple:
+    """``(A_c, E_c)``: area and energy ``1/2 [kA (A - A0)^2 + kP (P - P0)^2]`` of cell ``c``."""
     n = cell_sides[c]
     prev = cell_vertices[c, 0]
     rx = 0.0
     ry = 0.0
     a = 0.0
+    p = 0.0
     for k in range(n):
         nxt = cell_vertices[c, (k + 1) % n]
         dx, dy = min_image(pos[nxt, 0] - pos[prev, 0], pos[nxt, 1] - pos[prev, 1], lx, ly, offset)
         a += rx * dy - dx * ry
+        p += np.sqrt(dx * dx + dy * dy)
         rx += dx
         ry += dy
         prev = nxt
-    return 0.5 * a
+    a *= 0.5
+    da = a - targets.area0[c]
+    dp = p - targets.perimeter0[c]
+    return a, 0.5 * (targets.k_area * da * da + targets.k_perimeter * dp * dp)
 
 
 @njit(cache=True)
@@ -83,24 +102,29 @@ def _place(pos, v, x, y, lx, ly, offset) -> None:
 
 @njit(cache=True)
 def t1_pass(
-    pos: np.ndarray,
-    cell_vertices: np.ndarray,
-    cell_sides: np.ndarray,
-    vertex_neighbors: np.ndarray,
-    vertex_cells: np.ndarray,
+    mesh: Mesh,
     lx: float,
     ly: float,
     offset: float,
-    l_c: float,
-    l_new: float,
+    targets: Targets,
+    rule: T1Rule,
     stamp: np.ndarray,
     pass_id: int,
+    counters: np.ndarray,
 ) -> int:
     """One T1 pass over all edges, in place; returns the number of T1s performed.
 
     ``stamp`` (N_c,) int64 records the last pass in which each cell took part in a T1;
-    ``pass_id`` must increase from pass to pass.
+    ``pass_id`` must increase from pass to pass.  ``counters[0]`` is incremented for every
+    T1 undone by the energy check.
     """
+    pos = mesh.pos
+    cell_vertices = mesh.cell_vertices
+    cell_sides = mesh.cell_sides
+    vertex_neighbors = mesh.vertex_neighbors
+    vertex_cells = mesh.vertex_cells
+    l_c = rule.l_c
+    l_new = rule.l_new
     count = 0
     for a in range(pos.shape[0]):
         for j in range(3):
@@ -145,6 +169,11 @@ def t1_pass(
             old_a2 = vertex_neighbors[a2].copy()
             old_b2 = vertex_neighbors[b2].copy()
             cells = np.array([top, bottom, left, right])
+            e_before = 0.0
+            for c in cells:
+                e_before += _cell_energy(
+                    pos, cell_vertices, cell_sides, c, lx, ly, offset, targets
+                )[1]
             old_cv = np.empty((4, cell_vertices.shape[1]), dtype=cell_vertices.dtype)
             old_cs = np.empty(4, dtype=cell_sides.dtype)
             for k in range(4):
@@ -181,9 +210,17 @@ def t1_pass(
             _insert_before(cell_vertices, cell_sides, left, b, a)
             _insert_before(cell_vertices, cell_sides, right, a, b)
             ok = True
+            e_after = 0.0
             for c in cells:
-                if _cell_area(pos, cell_vertices, cell_sides, c, lx, ly, offset) <= 0.0:
+                area, e_cell = _cell_energy(
+                    pos, cell_vertices, cell_sides, c, lx, ly, offset, targets
+                )
+                e_after += e_cell
+                if area <= 0.0:
                     ok = False
+            if ok and rule.energy_check and length >= rule.l_force and e_after >= e_before:
+                ok = False
+                counters[0] += 1
             if not ok:
                 pos[a] = old_a
                 pos[b] = old_b
@@ -202,3 +239,30 @@ def t1_pass(
             count += 1
             break  # the neighbours of a have changed: move on to the next vertex
     return count
+
+
+@kernel
+def relax_topology(
+    mesh: Mesh,
+    lx: float,
+    ly: float,
+    offset: float,
+    targets: Targets,
+    rule: T1Rule,
+    work: Work,
+    pass_id: int,
+):
+    """Forces, then a T1 pass if an edge is below ``l_c``, then forces again if a T1 happened.
+
+    Returns ``(l_min, F_max, A_min, n_t1, pass_id)`` for the final configuration (see
+    :func:`~rheoframe.models.vertex.energy.compute_forces`).  No T1 is tried on a configuration
+    with an inverted cell or non-finite forces: the caller handles those first.
+    """
+    lmin, fmax, amin = compute_forces(mesh, lx, ly, offset, targets, work)
+    n_t1 = 0
+    if lmin < rule.l_c and amin > 0.0 and np.isfinite(fmax):
+        pass_id += 1
+        n_t1 = t1_pass(mesh, lx, ly, offset, targets, rule, work.stamp, pass_id, work.counters)
+        if n_t1 > 0:
+            lmin, fmax, amin = compute_forces(mesh, lx, ly, offset, targets, work)
+    return lmin, fmax, amin, n_t1, pass_id

@@ -9,6 +9,7 @@ from rheoframe.models.vertex.fire import affine_shear
 from rheoframe.models.vertex.geometry import wrap_positions
 from rheoframe.models.vertex.observables import shape_tensor, stress, virial_stress
 from rheoframe.models.vertex.parameters import VertexParameters
+from rheoframe.models.vertex.state import T1Rule
 from rheoframe.models.vertex.system import System
 from rheoframe.models.vertex.t1 import t1_pass
 from rheoframe.models.vertex.tiling import check_topology, random_tiling
@@ -42,9 +43,10 @@ def test_invariants_after_every_t1_pass_at_finite_strain():
     total = 0
     for pass_id in range(1, 16):
         # a large threshold forces many T1s per pass
+        rule = T1Rule(l_c=0.35, l_new=0.4, energy_check=False, l_force=0.0)
         total += t1_pass(
-            t.positions, t.cell_vertices, t.cell_sides, t.vertex_neighbors, t.vertex_cells,
-            t.box[0], t.box[1], t.offset, 0.35, 0.4, system.stamp, pass_id,
+            system.mesh, t.box[0], t.box[1], t.offset, system.targets, rule, system.stamp,
+            pass_id, system.work.counters,
         )  # fmt: skip
         assert_invariants(system)
     assert total > 20
@@ -96,6 +98,7 @@ def test_shear_stress_from_shape_tensor_and_virial_relation():
     t, p = system.tissue, system.parameters
     sigma = stress(system)
     shapes = shape_tensor(system)
+    system.compute()
     nu = t.cell_sides
     expected = p.k_perimeter / t.box_area * np.sum(
         nu * (system.perimeter - system.perimeter0) * shapes[:, 0, 1]

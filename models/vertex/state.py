@@ -1,0 +1,66 @@
+"""The bundles the compiled kernels take: mesh, per-cell targets, T1 rule and work arrays.
+
+Named tuples (numba passes them to compiled code by value; their arrays are shared, so the
+kernels update them in place).  :class:`~rheoframe.models.vertex.system.System` builds them.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+__all__ = ["Mesh", "Targets", "T1Rule", "Work"]
+
+
+class Mesh(NamedTuple):
+    """Vertex positions and topology tables (see :mod:`~rheoframe.models.vertex.tiling`)."""
+
+    pos: np.ndarray
+    cell_vertices: np.ndarray
+    cell_sides: np.ndarray
+    vertex_neighbors: np.ndarray
+    vertex_cells: np.ndarray
+
+
+class Targets(NamedTuple):
+    """Per-cell targets ``A0_c``, ``P0_c`` (N_c,) and the moduli ``kA``, ``kP``."""
+
+    area0: np.ndarray
+    perimeter0: np.ndarray
+    k_area: float
+    k_perimeter: float
+
+
+class T1Rule(NamedTuple):
+    """When and how an edge is flipped.
+
+    Attributes
+    ----------
+    l_c : float
+        An edge shorter than this is a T1 candidate.
+    l_new : float
+        Length of the edge created by a T1 (``> l_c``: the gap is the hysteresis).
+    energy_check : bool
+        Keep a T1 only if it lowers the energy of the four cells involved.
+    l_force : float
+        A candidate shorter than this is flipped whatever the energy (the trivalent tables
+        cannot hold the four-fold vertex it is turning into); ``0 <= l_force < l_c``.
+    """
+
+    l_c: float
+    l_new: float
+    energy_check: bool
+    l_force: float
+
+
+class Work(NamedTuple):
+    """Arrays the kernels fill: areas, perimeters (N_c,), forces (N_v, 2), shortest edge per
+    vertex (N_v,), T1 stamps (N_c,) and counters ``[T1s refused by the energy check]``."""
+
+    area: np.ndarray
+    perimeter: np.ndarray
+    force: np.ndarray
+    shortest: np.ndarray
+    stamp: np.ndarray
+    counters: np.ndarray
