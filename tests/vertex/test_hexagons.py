@@ -47,3 +47,22 @@ def test_no_shear_modulus_above_p_hex():
     affine_shear(system, 0.01)
     minimize(system, ftol=1e-12, etol=1e-20)
     assert abs(stress(system)[0, 1]) < 1e-6
+
+
+def test_orientation_normalisations_of_regular_hexagons():
+    """A regular hexagon of side a: sum_e l t t = 3 a I, so the paper's (1/6) form is a/2 I,
+    the edge sum 3 a I and the shape-index form has trace p_hex."""
+    from rheoframe.models.vertex.observables import ORIENTATIONS, measure, shape_tensor
+
+    system = hexagons(3.6)
+    side = np.sqrt(2 / (3 * np.sqrt(3)))
+    obs = measure(system)
+    expected = {"paper": side / 2, "edge_sum": 3 * side, "shape_index": P_HEX / 2}
+    assert set(expected) == set(ORIENTATIONS)
+    for name, diagonal in expected.items():
+        np.testing.assert_allclose(obs[f"orientation_{name}"], diagonal * np.eye(2), atol=1e-13)
+        np.testing.assert_allclose(shape_tensor(system, name).mean(axis=0), diagonal * np.eye(2),
+                                   atol=1e-13)  # fmt: skip
+    np.testing.assert_array_equal(obs["orientation"], obs["orientation_paper"])
+    with pytest.raises(ValueError, match="orientation"):
+        shape_tensor(system, "unit")

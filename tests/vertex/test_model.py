@@ -24,6 +24,8 @@ from rheoframe.response import Response
         ({"p0": 3.8, "small_area": -1.0}, "small_area"),
         ({"p0": 3.8, "dt": 0.0}, "dt"),
         ({"p0": float("nan")}, "p0"),
+        ({"p0": 3.8, "orientation": "unit"}, "orientation"),
+        ({"p0": 3.8, "t1_rule": "never"}, "t1_rule"),
     ],
 )
 def test_bad_parameters_raise(kwargs, name):
@@ -115,6 +117,7 @@ def test_steady_state_with_error():
     assert state.stress[0, 1] > 0 and 0 < state.stress_error[0, 1] < state.stress[0, 1]
     assert state.fields["t1_rate"] > 0
     assert state.fields["orientation"].shape == (2, 2)
+    assert 0 < state.fields["transient_strain"] <= 0.75 * 4.0
 
 
 def test_quasistatic_shear():
