@@ -41,12 +41,22 @@ class VertexParameters:
     l_force : float
         Under ``t1_rule="energy"``, edges shorter than this are flipped whatever the energy
         (``0 <= l_force < l_c``; default ``None``: ``0.2 l_c``).
+    scheme : str
+        Time stepping: ``"adaptive"`` (default; error-controlled Heun-Euler, see
+        :mod:`~rheoframe.models.vertex.dynamics`) or ``"paper"`` (explicit Euler with
+        ``dt = dt_tilde l_min / F_max``, exactly the paper's).
+    position_tol : float
+        Local error allowed per adaptive step, in length units (> 0; default ``1e-4``).
+    max_move : float or None
+        Largest non-affine vertex displacement of one adaptive step (> 0; default ``None``:
+        ``l_c / 4``).
     dt_tilde : float
         Adaptive step factor in ``dt = dt_tilde l_min / F_max`` (> 0; the paper: 0.01).
     dt_max : float
-        Upper bound on any step (> 0), in time units.
+        Upper bound on a step of the ``"paper"`` scheme (> 0), in time units; the first
+        adaptive step tries it.
     dt : float or None
-        Fixed step (> 0) replacing the adaptive rule, or ``None``.
+        Fixed step (> 0, explicit Euler under either scheme), or ``None``.
     """
 
     p0: float
@@ -60,6 +70,9 @@ class VertexParameters:
     l_new: float = 0.015
     t1_rule: str = "energy"
     l_force: float | None = None
+    scheme: str = "adaptive"
+    position_tol: float = 1e-4
+    max_move: float | None = None
     dt_tilde: float = 0.01
     dt_max: float = 0.05
     dt: float | None = None
@@ -77,12 +90,19 @@ class VertexParameters:
             "l_new",
             "dt_tilde",
             "dt_max",
+            "position_tol",
         ):
             value = getattr(self, name)
             _positive(name, value)
             object.__setattr__(self, name, float(value))
         if self.l_new <= self.l_c:
             raise ValueError(f"l_new must be > l_c = {self.l_c}, got {self.l_new}")
+        if self.scheme not in ("adaptive", "paper"):
+            raise ValueError(f"scheme must be 'adaptive' or 'paper', got {self.scheme!r}")
+        if self.max_move is None:
+            object.__setattr__(self, "max_move", 0.25 * self.l_c)
+        _positive("max_move", self.max_move)
+        object.__setattr__(self, "max_move", float(self.max_move))
         if self.t1_rule not in ("energy", "always"):
             raise ValueError(f"t1_rule must be 'energy' or 'always', got {self.t1_rule!r}")
         if self.l_force is None:
@@ -102,7 +122,7 @@ class VertexParameters:
         """``P0_c = p0 sqrt(A0_c)`` per cell, shape (N_c,)."""
         return self.p0 * np.sqrt(self.target_areas(cell_types))
 
-    def to_dict(self) -> dict[str, float]:
+    def to_dict(self) -> dict[str, float | str]:
         """Plain-data form (``dt`` as ``0.0`` when adaptive)."""
         out = asdict(self)
         out["dt"] = 0.0 if self.dt is None else self.dt

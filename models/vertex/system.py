@@ -33,6 +33,8 @@ class System:
         last force evaluation; T1 stamps and counters.
     pass_id : int
         Number of T1 passes run so far (only ever compared with ``work.stamp``).
+    dt_next : float
+        Step the adaptive scheme tries next (part of the state: checkpoints keep it).
     """
 
     def __init__(self, tissue: Tissue, parameters: VertexParameters) -> None:
@@ -53,6 +55,15 @@ class System:
             np.zeros(1, dtype=np.int64),
         )
         self.pass_id = 0
+        self.dt_next = parameters.dt_max
+        self._scratch: tuple[np.ndarray, np.ndarray] | None = None
+
+    def scratch(self) -> tuple[np.ndarray, np.ndarray]:
+        """Two (N_v, 2) work arrays for the adaptive scheme (start positions, velocities)."""
+        if self._scratch is None or self._scratch[0].shape != self.tissue.positions.shape:
+            shape = self.tissue.positions.shape
+            self._scratch = (np.empty(shape), np.empty(shape))
+        return self._scratch
 
     @property
     def mesh(self) -> Mesh:

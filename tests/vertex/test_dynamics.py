@@ -26,8 +26,8 @@ def test_energy_balance_along_trajectory():
     assert np.max(np.abs(dEdt - rhs[1:-1])) < 1e-3 * np.max(np.abs(rhs))
 
 
-def test_adaptive_step_rule():
-    model = VertexModel(3.8, n_cells=32, seed=2)
+def test_paper_step_rule():
+    model = VertexModel(3.8, n_cells=32, seed=2, scheme="paper")
     system = model.system()
     lmin, fmax, _ = system.compute()
     time, steps, _ = advance(system, 0.0, 1e6, 0.1, max_steps=1)
@@ -66,3 +66,35 @@ def test_too_large_fixed_step_is_caught():
     system = VertexModel(3.7, n_cells=32, seed=0, dt=20.0).system()
     with pytest.raises(CellInversionError):
         advance(system, 0.0, 400.0, 0.5)
+
+
+def test_adaptive_scheme_converges_to_the_paper_trajectory():
+    """A solid without T1s (smooth trajectory): the paper's Euler scheme and the adaptive
+    Heun-Euler scheme approach a tight reference (adaptive, tol 1e-9); the error falls with
+    the tolerance."""
+    flow, times = Flow.simple_shear(0.05), np.linspace(0, 0.3, 7) / 0.05
+
+    def run(**kw):
+        r = VertexModel(3.6, n_cells=32, seed=0, **kw).respond(flow, times)
+        assert r["t1_count"][-1] == 0
+        return r
+
+    ref = run(position_tol=1e-9)
+    scale = np.max(np.abs(ref.shear_stress))
+
+    def error(r):
+        return np.max(np.abs(r.stress - ref.stress)) / scale
+
+    paper, loose, tight = run(scheme="paper"), run(), run(position_tol=1e-6)
+    assert error(paper) < 1e-2 and error(loose) < 1e-2
+    assert error(tight) < 0.5 * error(loose)
+    # measured: paper 4.9e-4 in 144 steps, adaptive 1.1e-5 in 162 (two force evaluations each)
+    assert error(loose) < 0.1 * error(paper) and loose.info["steps"] < 2 * paper.info["steps"]
+    np.testing.assert_allclose(loose.strain, flow.strain(times), rtol=1e-12, atol=1e-15)
+
+
+def test_scheme_validated():
+    with pytest.raises(ValueError, match="scheme"):
+        VertexModel(3.8, n_cells=16, scheme="rk4")
+    with pytest.raises(ValueError, match="position_tol"):
+        VertexModel(3.8, n_cells=16, position_tol=0.0)
