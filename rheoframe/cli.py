@@ -9,19 +9,12 @@ import time
 __all__ = ["main"]
 
 
-def _figures(args) -> None:
-    from .figures import main
-
-    main(args.out, n=args.n)
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="rheoframe", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
-    fig = sub.add_parser("figures", help="reproduce the paper's continuum figures (PNG + CSV)")
-    fig.add_argument("--out", default="figures", help="output directory (default: figures)")
-    fig.add_argument("--n", type=int, default=2001, help="outputs per startup curve")
-    fig.set_defaults(func=_figures)
+    from .figures import add_subparser as add_figures
+
+    add_figures(sub)
     try:
         from .models.vertex.cli import add_subparser
     except ImportError:
