@@ -60,7 +60,7 @@ _P0_FIRST, _P0_STEP = 3.50, 0.05
 
 
 def p0_colour(p0: float) -> str:
-    """The paper's colour of the curves of one target shape index.
+    """Return the paper's colour for the curves of one target shape index.
 
     Parameters
     ----------
@@ -355,8 +355,11 @@ _SUPERSCRIPT = str.maketrans("-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u207
 
 
 def _decade(value: float, _pos=None) -> str:
-    """Log-axis tick label in Unicode superscripts (``10⁻⁶``): mathtext tick labels would
-    be parsed afresh for every panel and dominate the plotting time."""
+    """Format a log-axis tick label in Unicode superscripts (``10⁻⁶``).
+
+    Mathtext tick labels would be parsed afresh for every panel and dominate the plotting
+    time.
+    """
     exponent = np.log10(value) if value > 0 else np.nan
     if np.isfinite(exponent) and abs(exponent - round(exponent)) < 1e-9:
         return "10" + str(int(round(exponent))).translate(_SUPERSCRIPT)
@@ -378,7 +381,6 @@ def _log_axis(axis, values: list) -> None:
 
 def _draw(ax, panel: Panel) -> list:
     """Draw one panel's curves on ``ax``; return the line handles."""
-
     x_name, *names = panel.columns
     x = panel.columns[x_name]
     handles = []
