@@ -7,21 +7,23 @@
     ``dt_max``) or a fixed step ``dt``.  The rate is evaluated at the middle of each step for
     both the vertices and the box strain (so they stay consistent).
 ``"adaptive"`` (default)
-    Error-controlled Heun-Euler pair (orders 2 and 1) on the vertex positions: the Euler
-    predictor and the Heun corrector differ by the local error estimate
-    ``max_n |dt/2 (v_n(x + dt v) - v_n(x))|``, kept below ``position_tol`` (length units); the
-    Heun solution is propagated and the next step is ``dt 0.9 sqrt(tol / err)`` (at most 5x
-    larger).  A step is also capped so that no vertex moves by more than ``max_move`` relative
-    to the affine flow (``dt (F_max / zeta + |gd| sqrt(A0)) <= max_move``, a quarter of ``l_c``
-    by default), so that an edge cannot pass through zero length between two T1 checks.  The
-    box strain advances exactly (``rate / w [sin w t]`` for a harmonic rate); the vertices' affine
-    motion is part of the error estimate.  The step no longer shrinks with the single shortest
-    edge of the tissue.
+    Error-controlled explicit Euler with the embedded Heun-Euler error estimate: the local
+    error of a step is ``max_n |dt/2 (v_n(x + dt v) - v_n(x))|`` (the Euler-Heun difference),
+    kept below ``position_tol`` (length units), and the next step is ``dt 0.9 tol / err`` (at
+    most 2x larger).  The velocity at the new positions is the next step's, so a step costs
+    one force evaluation, as the paper's does.  A step is also capped so that no edge shrinks
+    by more than ``move_fraction`` (default 1/2) of its length, to first order
+    (``dt <= move_fraction l / (-dl/dt)`` over the shrinking edges): an edge cannot pass
+    through zero length between two T1 checks, while vertices sliding along their edges or
+    edges growing do not limit the step.  The box strain advances exactly
+    (``rate / w [sin w t]`` for a harmonic rate); the vertices' affine motion is part of the
+    error estimate.  The step does not shrink with the single shortest edge of the tissue; it
+    is bounded by the stability of explicit Euler (``dt < 2 / lambda_max``, about 0.17 here).
 
 In both, every step starts with the forces and a T1 pass when an edge is shorter than ``l_c``
-(:func:`~rheoframe.models.vertex.t1.relax_topology`: T1s at step boundaries) and checks that
-no cell has inverted and that every force is finite.  The whole loop is compiled; it stops
-exactly at ``t_end``.
+(:func:`~rheoframe.models.vertex.t1.relax_topology` or ``resolve_t1``: T1s at step
+boundaries) and checks that no cell has inverted and that every force is finite.  The whole
+loop is compiled; it stops exactly at ``t_end``.
 """
 
 from __future__ import annotations
@@ -31,9 +33,9 @@ from numba import prange
 
 from ._jit import kernel
 from .energy import compute_forces
-from .geometry import wrap_positions
+from .geometry import min_image, wrap_positions
 from .system import System
-from .t1 import relax_topology
+from .t1 import relax_topology, resolve_t1
 
 __all__ = ["advance", "CellInversionError", "NonFiniteStateError"]
 
@@ -94,9 +96,33 @@ def _advance(
 
 
 @kernel
+def _shrink_cap(mesh, lx, ly, offset, force, inv_zeta, gd, fraction):
+    """Largest step in which no edge loses more than ``fraction`` of its length, to first
+    order: ``min over shrinking edges of fraction l / (-dl/dt)``."""
+    pos = mesh.pos
+    neighbors = mesh.vertex_neighbors
+    cap = np.inf
+    for a in range(pos.shape[0]):
+        for k in range(3):
+            b = neighbors[a, k]
+            if b < a:
+                continue
+            ex, ey = min_image(pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1], lx, ly, offset)
+            l2 = ex * ex + ey * ey
+            # dl/dt l = e . (v_b - v_a), the affine part of v_b - v_a being gd e_y x_hat
+            rate = (
+                ex * ((force[b, 0] - force[a, 0]) * inv_zeta + gd * ey)
+                + ey * (force[b, 1] - force[a, 1]) * inv_zeta
+            )
+            if rate < 0.0:
+                cap = min(cap, -fraction * l2 / rate)
+    return cap
+
+
+@kernel
 def _advance_adaptive(
     mesh, lx, ly, targets, rule, work, strain, time, t_end, rate, frequency, zeta, tol, dt,
-    max_move, max_steps, pass_id, x0, v0,
+    move_fraction, max_steps, pass_id, x0, v0,
 ):  # fmt: skip
     steps = 0
     n_t1 = 0
@@ -104,9 +130,11 @@ def _advance_adaptive(
     pos = mesh.pos
     force = work.force
     nv = pos.shape[0]
+    lmin, fmax, amin = compute_forces(mesh, lx, ly, (strain * ly) % lx, targets, work)
     while time < t_end and steps < max_steps:
-        lmin, fmax, amin, done, pass_id = relax_topology(
-            mesh, lx, ly, (strain * ly) % lx, targets, rule, work, pass_id
+        offset = (strain * ly) % lx
+        lmin, fmax, amin, done, pass_id = resolve_t1(
+            mesh, lx, ly, offset, targets, rule, work, pass_id, lmin, fmax, amin
         )
         n_t1 += done
         if not np.isfinite(fmax):
@@ -119,50 +147,46 @@ def _advance_adaptive(
             x0[v, 1] = pos[v, 1]
             v0[v, 0] = force[v, 0] * inv_zeta + gd0 * pos[v, 1]
             v0[v, 1] = force[v, 1] * inv_zeta
-        dt = min(dt, max_move / (fmax * inv_zeta + abs(rate)))
+        dt = min(dt, _shrink_cap(mesh, lx, ly, offset, force, inv_zeta, gd0, move_fraction))
         while True:
             last = time + dt >= t_end
             h = t_end - time if last else dt
-            gd1 = rate * np.cos(frequency * (time + h)) if frequency > 0.0 else rate
             if frequency > 0.0:  # the box strain exactly; the vertices to the error estimate
+                gd1 = rate * np.cos(frequency * (time + h))
                 strain1 = strain + rate / frequency * (
                     np.sin(frequency * (time + h)) - np.sin(frequency * time)
                 )
             else:
+                gd1 = rate
                 strain1 = strain + rate * h
-            for v in range(nv):  # Euler predictor, unwrapped (forces are image-independent)
+            for v in range(nv):  # Euler step
                 pos[v, 0] = x0[v, 0] + h * v0[v, 0]
                 pos[v, 1] = x0[v, 1] + h * v0[v, 1]
-            lmin1, fmax1, amin1 = compute_forces(mesh, lx, ly, (strain1 * ly) % lx, targets, work)
+            offset1 = (strain1 * ly) % lx
+            # forces on the wrapped positions, exactly as a resumed or re-entered run sees them
+            wrap_positions(pos, lx, ly, offset1)
+            lmin, fmax, amin = compute_forces(mesh, lx, ly, offset1, targets, work)
             err2 = 0.0
-            if np.isfinite(fmax1) and amin1 > 0.0:
-                for v in range(nv):  # Heun corrector and the error estimate
-                    v1x = force[v, 0] * inv_zeta + gd1 * pos[v, 1]
-                    v1y = force[v, 1] * inv_zeta
-                    ex = 0.5 * h * (v1x - v0[v, 0])
-                    ey = 0.5 * h * (v1y - v0[v, 1])
-                    e2 = ex * ex + ey * ey
-                    if e2 > err2:
-                        err2 = e2
-                    pos[v, 0] = x0[v, 0] + 0.5 * h * (v0[v, 0] + v1x)
-                    pos[v, 1] = x0[v, 1] + 0.5 * h * (v0[v, 1] + v1y)
+            if np.isfinite(fmax) and amin > 0.0:
+                for v in range(nv):  # Heun - Euler: h/2 |v(x1) - v(x0)|, y1 unwrapped
+                    y1 = x0[v, 1] + h * v0[v, 1]
+                    ex = 0.5 * h * (force[v, 0] * inv_zeta + gd1 * y1 - v0[v, 0])
+                    ey = 0.5 * h * (force[v, 1] * inv_zeta - v0[v, 1])
+                    err2 = max(err2, ex * ex + ey * ey)
                 err = np.sqrt(err2)
             else:
                 err = np.inf
-            if err <= tol:
-                grow = 5.0 if err == 0.0 else min(5.0, 0.9 * np.sqrt(tol / err))
+            if err <= tol:  # accept: the forces at the new positions are already known
                 if not last or h >= dt:
-                    dt = dt * grow
+                    dt *= 2.0 if err == 0.0 else min(2.0, 0.9 * tol / err)
                 strain = strain1
                 time = t_end if last else time + h
-                wrap_positions(pos, lx, ly, (strain * ly) % lx)
                 steps += 1
                 break
             for v in range(nv):
                 pos[v, 0] = x0[v, 0]
                 pos[v, 1] = x0[v, 1]
-            shrink = 0.2 if not np.isfinite(err) else max(0.2, 0.9 * np.sqrt(tol / err))
-            dt = h * shrink
+            dt = h * (0.2 if not np.isfinite(err) else max(0.2, 0.9 * tol / err))
     return strain, time, steps, n_t1, pass_id, dt, _OK
 
 
@@ -215,7 +239,7 @@ def advance(
         strain, time, steps, n_t1, system.pass_id, system.dt_next, status = _advance_adaptive(
             system.mesh, t.box[0], t.box[1], system.targets, system.rule, system.work,
             t.strain, time, t_end, rate, frequency, p.zeta, p.position_tol, system.dt_next,
-            p.max_move, max_steps, system.pass_id, x0, v0,
+            p.move_fraction, max_steps, system.pass_id, x0, v0,
         )  # fmt: skip
     t.strain = strain
     if status == _INVERTED:

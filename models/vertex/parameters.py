@@ -47,9 +47,9 @@ class VertexParameters:
         ``dt = dt_tilde l_min / F_max``, exactly the paper's).
     position_tol : float
         Local error allowed per adaptive step, in length units (> 0; default ``1e-4``).
-    max_move : float or None
-        Largest non-affine vertex displacement of one adaptive step (> 0; default ``None``:
-        ``l_c / 4``).
+    move_fraction : float
+        In one adaptive step no edge shrinks by more than this fraction of its length, to
+        first order (0 < move_fraction <= 0.5; default 0.5).
     dt_tilde : float
         Adaptive step factor in ``dt = dt_tilde l_min / F_max`` (> 0; the paper: 0.01).
     dt_max : float
@@ -72,7 +72,7 @@ class VertexParameters:
     l_force: float | None = None
     scheme: str = "adaptive"
     position_tol: float = 1e-4
-    max_move: float | None = None
+    move_fraction: float = 0.5
     dt_tilde: float = 0.01
     dt_max: float = 0.05
     dt: float | None = None
@@ -99,10 +99,9 @@ class VertexParameters:
             raise ValueError(f"l_new must be > l_c = {self.l_c}, got {self.l_new}")
         if self.scheme not in ("adaptive", "paper"):
             raise ValueError(f"scheme must be 'adaptive' or 'paper', got {self.scheme!r}")
-        if self.max_move is None:
-            object.__setattr__(self, "max_move", 0.25 * self.l_c)
-        _positive("max_move", self.max_move)
-        object.__setattr__(self, "max_move", float(self.max_move))
+        if not (np.isfinite(self.move_fraction) and 0 < self.move_fraction <= 0.5):
+            raise ValueError(f"move_fraction must be in (0, 0.5], got {self.move_fraction!r}")
+        object.__setattr__(self, "move_fraction", float(self.move_fraction))
         if self.t1_rule not in ("energy", "always"):
             raise ValueError(f"t1_rule must be 'energy' or 'always', got {self.t1_rule!r}")
         if self.l_force is None:

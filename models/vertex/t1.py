@@ -20,7 +20,8 @@ flip back of a fresh edge needs it to shrink from ``l_new`` to below ``l_c`` (hy
 lower the energy again.  An edge shorter than ``l_force`` is flipped regardless (the trivalent
 tables cannot hold the four-fold vertex, and a vanishing edge would stall the adaptive step).
 
-:func:`relax_topology` is the one force -> T1 -> force block that dynamics and FIRE share.
+:func:`relax_topology` is the one force -> T1 -> force block that dynamics and FIRE share
+(:func:`resolve_t1` its second half, for a stepper that already holds the current forces).
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ from .geometry import min_image
 from .state import Mesh, T1Rule, Targets, Work
 from .tiling import MAX_SIDES
 
-__all__ = ["t1_pass", "relax_topology"]
+__all__ = ["t1_pass", "resolve_t1", "relax_topology"]
 
 
 @njit(cache=True)
@@ -242,6 +243,35 @@ def t1_pass(
 
 
 @kernel
+def resolve_t1(
+    mesh: Mesh,
+    lx: float,
+    ly: float,
+    offset: float,
+    targets: Targets,
+    rule: T1Rule,
+    work: Work,
+    pass_id: int,
+    lmin: float,
+    fmax: float,
+    amin: float,
+):
+    """Given current forces (``l_min, F_max, A_min``), a T1 pass if an edge is below ``l_c``,
+    then the forces again if a T1 happened; returns ``(l_min, F_max, A_min, n_t1, pass_id)``.
+
+    No T1 is tried on a configuration with an inverted cell or non-finite forces: the caller
+    handles those first.
+    """
+    n_t1 = 0
+    if lmin < rule.l_c and amin > 0.0 and np.isfinite(fmax):
+        pass_id += 1
+        n_t1 = t1_pass(mesh, lx, ly, offset, targets, rule, work.stamp, pass_id, work.counters)
+        if n_t1 > 0:
+            lmin, fmax, amin = compute_forces(mesh, lx, ly, offset, targets, work)
+    return lmin, fmax, amin, n_t1, pass_id
+
+
+@kernel
 def relax_topology(
     mesh: Mesh,
     lx: float,
@@ -252,17 +282,10 @@ def relax_topology(
     work: Work,
     pass_id: int,
 ):
-    """Forces, then a T1 pass if an edge is below ``l_c``, then forces again if a T1 happened.
+    """Forces, then :func:`resolve_t1`: the force -> T1 -> force block of every step.
 
     Returns ``(l_min, F_max, A_min, n_t1, pass_id)`` for the final configuration (see
-    :func:`~rheoframe.models.vertex.energy.compute_forces`).  No T1 is tried on a configuration
-    with an inverted cell or non-finite forces: the caller handles those first.
+    :func:`~rheoframe.models.vertex.energy.compute_forces`).
     """
     lmin, fmax, amin = compute_forces(mesh, lx, ly, offset, targets, work)
-    n_t1 = 0
-    if lmin < rule.l_c and amin > 0.0 and np.isfinite(fmax):
-        pass_id += 1
-        n_t1 = t1_pass(mesh, lx, ly, offset, targets, rule, work.stamp, pass_id, work.counters)
-        if n_t1 > 0:
-            lmin, fmax, amin = compute_forces(mesh, lx, ly, offset, targets, work)
-    return lmin, fmax, amin, n_t1, pass_id
+    return resolve_t1(mesh, lx, ly, offset, targets, rule, work, pass_id, lmin, fmax, amin)

@@ -70,8 +70,8 @@ def test_too_large_fixed_step_is_caught():
 
 def test_adaptive_scheme_converges_to_the_paper_trajectory():
     """A solid without T1s (smooth trajectory): the paper's Euler scheme and the adaptive
-    Heun-Euler scheme approach a tight reference (adaptive, tol 1e-9); the error falls with
-    the tolerance."""
+    error-controlled Euler scheme approach a tight reference (adaptive, tol 1e-9); the error
+    falls with the tolerance."""
     flow, times = Flow.simple_shear(0.05), np.linspace(0, 0.3, 7) / 0.05
 
     def run(**kw):
@@ -86,10 +86,10 @@ def test_adaptive_scheme_converges_to_the_paper_trajectory():
         return np.max(np.abs(r.stress - ref.stress)) / scale
 
     paper, loose, tight = run(scheme="paper"), run(), run(position_tol=1e-6)
-    assert error(paper) < 1e-2 and error(loose) < 1e-2
-    assert error(tight) < 0.5 * error(loose)
-    # measured: paper 4.9e-4 in 144 steps, adaptive 1.1e-5 in 162 (two force evaluations each)
-    assert error(loose) < 0.1 * error(paper) and loose.info["steps"] < 2 * paper.info["steps"]
+    assert error(paper) < 2e-3 and error(loose) < 2e-3
+    # measured: paper 4.9e-4 in 144 steps, adaptive 1.1e-3 in 44, tol 1e-6: 1.1e-4 in 311 (one
+    # force evaluation per step in both); first order: the error falls ~ like the step
+    assert error(tight) < 0.2 * error(loose) and loose.info["steps"] < 0.5 * paper.info["steps"]
     np.testing.assert_allclose(loose.strain, flow.strain(times), rtol=1e-12, atol=1e-15)
 
 
