@@ -9,9 +9,10 @@
 ``"adaptive"`` (default)
     Error-controlled explicit Euler with the embedded Heun-Euler error estimate: the local
     error of a step is ``max_n |dt/2 (v_n(x + dt v) - v_n(x))|`` (the Euler-Heun difference),
-    kept below ``position_tol`` (length units), and the next step is ``dt 0.9 tol / err`` (at
-    most 2x larger).  The velocity at the new positions is the next step's, so a step costs
-    one force evaluation, as the paper's does.  A step is also capped so that no edge shrinks
+    kept below ``position_tol`` (length units), and the next step is ``dt 0.9 sqrt(tol / err)``
+    (the local error is second order; at most 2x larger, and not larger right after a rejected
+    step).  The velocity at the new positions is the next step's, so a step costs one force
+    evaluation, as the paper's does.  A step is also capped so that no edge shrinks
     by more than ``move_fraction`` (default 1/2) of its length, to first order
     (``dt <= move_fraction l / (-dl/dt)`` over the shrinking edges): an edge cannot pass
     through zero length between two T1 checks, while vertices sliding along their edges or
@@ -131,6 +132,7 @@ def _advance_adaptive(
     force = work.force
     nv = pos.shape[0]
     lmin, fmax, amin = compute_forces(mesh, lx, ly, (strain * ly) % lx, targets, work)
+    rejected = False
     while time < t_end and steps < max_steps:
         offset = (strain * ly) % lx
         lmin, fmax, amin, done, pass_id = resolve_t1(
@@ -178,15 +180,19 @@ def _advance_adaptive(
                 err = np.inf
             if err <= tol:  # accept: the forces at the new positions are already known
                 if not last or h >= dt:
-                    dt *= 2.0 if err == 0.0 else min(2.0, 0.9 * tol / err)
+                    grow = 2.0 if err == 0.0 else min(2.0, 0.9 * np.sqrt(tol / err))
+                    dt *= min(grow, 1.0) if rejected else grow  # no growth right after a retry
+                rejected = False
                 strain = strain1
                 time = t_end if last else time + h
                 steps += 1
                 break
+            work.counters[1] += 1  # a rejected step
+            rejected = True
             for v in range(nv):
                 pos[v, 0] = x0[v, 0]
                 pos[v, 1] = x0[v, 1]
-            dt = h * (0.2 if not np.isfinite(err) else max(0.2, 0.9 * tol / err))
+            dt = h * (0.2 if not np.isfinite(err) else max(0.2, 0.9 * np.sqrt(tol / err)))
     return strain, time, steps, n_t1, pass_id, dt, _OK
 
 

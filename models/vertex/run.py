@@ -137,7 +137,8 @@ def run_shear(
         ``t1_count``, ``steps`` and ``paper_stress``.
     info : dict
         ``steps``, ``t1_count``, ``t1_refused`` (T1s undone by the energy check in this
-        process), ``wall_time`` (s) and ``resumed_from`` (output index or None).
+        process), ``rejected_steps`` (adaptive steps redone, in this process), ``wall_time``
+        (s) and ``resumed_from`` (output index or None).
 
     Raises
     ------
@@ -223,6 +224,7 @@ def run_shear(
         "steps": int(steps),
         "t1_count": int(t1_count),
         "t1_refused": int(system.work.counters[0]),
+        "rejected_steps": int(system.work.counters[1]),
         "wall_time": _clock.perf_counter() - start,
         "resumed_from": resumed_from,
     }
