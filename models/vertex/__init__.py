@@ -2,11 +2,15 @@
 
 ``VertexModel(p0, n_cells, seed)`` answers ``respond(flow, times)`` by overdamped
 simulation under Lees-Edwards simple shear, with T1 transitions; ``QuasistaticShear`` gives
-the athermal quasistatic (``gd -> 0``) limit by FIRE minimisation.  See ``docs/vertex.md``.
+the athermal quasistatic (``gd -> 0``) limit by FIRE minimisation; ``respond_ensemble`` runs
+several models on all cores.  See ``docs/vertex.md``.
 """
 
-from .dynamics import CellInversionError
+from .checkpoint import CheckpointError
+from .dynamics import CellInversionError, NonFiniteStateError
+from .ensemble import respond_ensemble
 from .model import VertexModel
+from .observables import ORIENTATIONS
 from .parameters import VertexParameters
 from .quasistatic import QuasistaticShear
 from .tiling import Tissue, hexagonal_tiling, random_tiling
@@ -16,6 +20,10 @@ __all__ = [
     "VertexParameters",
     "QuasistaticShear",
     "CellInversionError",
+    "NonFiniteStateError",
+    "CheckpointError",
+    "ORIENTATIONS",
+    "respond_ensemble",
     "Tissue",
     "random_tiling",
     "hexagonal_tiling",
