@@ -11,7 +11,7 @@ more periods and reporting their difference.  The last period is analysed by
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -24,7 +24,7 @@ from rheoframe.solvers import Rosenbrock, SolverError
 __all__ = ["Oscillatory", "OscillatoryResult", "FrequencySweep", "AmplitudeSweep",
            "SweepResult"]
 
-_SHOOTING_SOLVER = Rosenbrock(rtol=1e-10, atol=1e-14)
+_SHOOTING_SOLVER = Rosenbrock(rtol=1e-10)
 
 
 @dataclass(frozen=True)
@@ -63,6 +63,14 @@ def _state_vector(fields: dict, index: int) -> np.ndarray:
         x = v[index]
         parts.append([x] if np.ndim(x) == 0 else [x[0, 0], x[0, 1], x[1, 1]])
     return np.concatenate(parts).astype(float)
+
+
+def _reflection(template: dict) -> np.ndarray:
+    """Signs of the state vector's entries under ``y -> -y``: tensors' ``xy`` flip."""
+    signs = []
+    for v in template.values():
+        signs += [1.0] if np.ndim(v[0]) == 0 else [1.0, -1.0, 1.0]
+    return np.array(signs)
 
 
 def _state_dict(template: dict, x: np.ndarray) -> dict:
@@ -132,44 +140,81 @@ class Oscillatory:
         return 2 * np.pi / self.frequency
 
     def _period(self, material, state, k: int, n: int, solver) -> Response:
-        times = self.period * (k + np.linspace(0.0, 1.0, n))
+        """Period ``k`` from ``state`` (the flow is periodic: integrate over ``[0, T]`` from
+        ``state``, report times from the start of the oscillation)."""
+        times = self.period * np.linspace(0.0, 1.0, n)
         try:
-            return material.respond(self.flow, times, initial=state, solver=solver)
+            r = material.respond(self.flow, times, initial=state, solver=solver)
+            return replace(r, time=times + k * self.period)
         except SolverError as exc:
             raise SolverError(f"Oscillatory(amplitude={self.amplitude:g}, "
                               f"frequency={self.frequency:g}) on {material!r}, period {k}: "
                               f"{exc}") from None
 
-    def _shoot(self, material, state, k: int, solver):
-        """Newton on x -> P(x) - x, P the one-period map (finite-difference monodromy).
+    def _half(self, material, x, template, n: int, solver):
+        """The half-period map followed by the reflection ``y -> -y``: ``R P_half(x)``.
 
-        An accelerator only: returns the best iterate (the residual may stall at the
-        integrator's accuracy); :meth:`run` verifies periodicity.
+        ``gd(t + T/2) = -gd(t)`` and a frame-invariant model commutes with the reflection
+        ``R`` (tensors' ``xy`` components change sign), so a fixed point of ``R P_half`` is
+        periodic, and ``R`` turns the near-neutral mode of the orientation's mean (it relaxes
+        at the fluidity, ~0 at small amplitude) into a well-conditioned one.
+        """
+        times = 0.5 * self.period * np.linspace(0.0, 1.0, n)
+        try:
+            r = material.respond(self.flow, times, initial=_state_dict(template, x),
+                                 solver=solver)
+        except SolverError as exc:
+            raise SolverError(f"Oscillatory(amplitude={self.amplitude:g}, "
+                              f"frequency={self.frequency:g}) on {material!r}, shooting: "
+                              f"{exc}") from None
+        flip = _reflection(template)
+        path = np.array([_state_vector(r.fields, i) for i in range(n)]) * flip
+        return path[-1], np.abs(path).max(axis=0)
+
+    def _shoot(self, material, state, k: int, solver):
+        """Newton on ``x -> R P_half(x) - x`` (see :meth:`_half`) in variables scaled by
+        each component's size over the half period, with a finite-difference Jacobian.
+
+        Directions along which ``R P_half - I`` is singular to within the integration's
+        accuracy (modes that relax over more than ~1e6 periods: the fluidity at amplitudes
+        below ~1e-6, a perimeter at ``p0 = p0*``) are left as the transient from rest left
+        them: a Newton step there would only amplify the integration error.  An
+        accelerator only: returns the best iterate; :meth:`run` verifies periodicity.
         """
         template = {name: [v] for name, v in state.items()}
         x = _state_vector(template, 0)
         free = np.flatnonzero(x != 0.0)          # identically-zero components stay zero
-        periods, best, best_norm = 0, None, np.inf
-        for _ in range(8):
-            r = self._period(material, _state_dict(template, x), k, 2, solver)
-            px = _state_vector(r.fields, -1)
-            periods += 1
-            norm = np.max(np.abs(px - x)[free] / (np.abs(x[free]) + 1e-12))
+        halves, best, best_norm, stalls = 0, x, np.inf, 0
+        for iteration in range(8):
+            try:
+                px, size = self._half(material, x, template, 17, solver)
+            except ValueError:                   # a Newton step left the valid states
+                if iteration == 0:
+                    raise
+                break
+            halves += 1
+            scale = np.maximum(np.maximum(size, np.abs(x)), 1e-300)[free]
+            residual = (px - x)[free] / scale
+            norm = np.abs(residual).max()
+            stalls = 0 if norm < 0.5 * best_norm else stalls + 1
             if norm < best_norm:
                 best, best_norm = px, norm
-            if norm <= 1e-9:
+            if norm <= 1e-10 or stalls == 2:     # converged, or at the integration's accuracy
                 break
             J = np.empty((free.size, free.size))
             for col, j in enumerate(free):
-                dx = 1e-6 * max(abs(x[j]), 1e-3)
+                dx = 1e-4 * scale[col]
                 xp = x.copy()
                 xp[j] += dx
-                rp = self._period(material, _state_dict(template, xp), k, 2, solver)
-                J[:, col] = (_state_vector(rp.fields, -1)[free] - px[free]) / dx
-                periods += 1
+                J[:, col] = (self._half(material, xp, template, 2, solver)[0] - px)[free] / (
+                    scale * 1e-4)
+                halves += 1
+            U, sv, Vt = np.linalg.svd(J - np.eye(free.size))
+            keep = sv > 1e-6
+            step = Vt[keep].T @ ((U[:, keep].T @ -residual) / sv[keep])
             x = x.copy()
-            x[free] += np.linalg.solve(J - np.eye(free.size), -(px - x)[free])
-        return _state_dict(template, best), periods
+            x[free] += step * scale
+        return _state_dict(template, best), (halves + 1) // 2
 
     def _run_once(self, material) -> OscillatoryResult:
         """For materials that cannot restart from a given state (simulations): one run of

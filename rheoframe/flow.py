@@ -104,6 +104,16 @@ class Flow:
             return np.full_like(t, self.rate)
         return self.rate * np.cos(self.frequency * t)
 
+    def kinks(self, start: float, stop: float) -> np.ndarray:
+        """Times in ``(start, stop)`` where ``|rate(t)|`` has a kink (harmonic rate: the
+        zeros of ``cos(frequency t)``), increasing; empty for a constant rate."""
+        if self.frequency is None or self.rate == 0:
+            return np.empty(0)
+        half = np.pi / self.frequency
+        first, last = np.floor(start / half - 0.5), np.ceil(stop / half - 0.5)
+        t = (np.arange(first, last + 1) + 0.5) * half
+        return t[(t > start) & (t < stop)]
+
     @property
     def kind(self) -> str:
         return self.name

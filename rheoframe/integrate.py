@@ -124,9 +124,13 @@ def to_fields(model, system, Y: np.ndarray, parameters: dict, rate: float) -> di
 
 
 def integrate(model, flow: Flow, times, *, solver=None, initial=None, events=None,
-              stop_at_event: bool = False) -> Response:
-    """Integrate ``model`` under ``flow`` (see :meth:`ConstitutiveModel.respond`)."""
+              stop_at_event: bool = False, start: float = 0.0) -> Response:
+    """Integrate ``model`` under ``flow`` (see :meth:`ConstitutiveModel.respond`) from the
+    state ``initial`` at time ``start <= times[0]``."""
     times = check_times(times)
+    if not start <= times[0]:
+        raise ValueError(f"times must start at or after {start:g}, got {times[0]:g}")
+    grid = times if times[0] == start else np.concatenate([[start], times])
     solver = DEFAULT if solver is None else solver
     event = None
     if events:
@@ -138,12 +142,14 @@ def integrate(model, flow: Flow, times, *, solver=None, initial=None, events=Non
     system = system_for(model, flow, state)
     params = model.parameters
     c = parameter_vector(system, params, flow)
-    y0 = to_unknowns(system, state, params, flow.rate, times[0])
-    clock = times * flow.rate if system.clock == "strain" else times
+    y0 = to_unknowns(system, state, params, flow.rate, start)
+    clock = grid * flow.rate if system.clock == "strain" else grid
     try:
-        sol = solver.solve(system, y0, c, clock, event)
+        sol = solver.solve(system, y0, c, clock, event, jumps=flow.kinks(grid[0], grid[-1]))
     except SolverError as exc:
         raise SolverError(f"{model!r} under {flow.kind} at rate {flow.rate:g}: {exc}") from None
+    if grid is not times:                  # drop the start, which was not asked for
+        sol.y = sol.y[1:]
     stress = np.empty((times.size, 2, 2))
     system.stress_history(np.ascontiguousarray(sol.y), c, stress)
     info = {"solver": solver.describe(), "stats": sol.stats, "clock": system.clock,
@@ -169,7 +175,7 @@ def integrate_history(model, history: FlowHistory, times, *, solver=None,
         last = end >= times[-1]
         inside = times[(times >= start) & ((times < end) | last)]
         grid = np.unique(np.concatenate([[start], inside, [min(end, times[-1])]]))
-        r = integrate(model, flow, grid, solver=solver, initial=state)
+        r = integrate(model, flow, grid, solver=solver, initial=state, start=start)
         keep = np.isin(grid, inside)
         parts.append((r.stress[keep], {k: v[keep] for k, v in r.fields.items()}))
         stats.append(r.info["stats"])

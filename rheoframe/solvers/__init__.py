@@ -61,12 +61,17 @@ def _atol_vector(atol, labels) -> np.ndarray:
     return np.full(len(labels), float(atol))
 
 
+def _jump_vector(jumps) -> np.ndarray:
+    """Kinks of the right-hand side as a contiguous float array (empty if none)."""
+    return np.ascontiguousarray([] if jumps is None else jumps, dtype=float)
+
+
 def _check_tolerances(rtol: float, atol) -> None:
     if not (0 < rtol < 1):
         raise ValueError(f"rtol = {rtol!r} must satisfy 0 < rtol < 1")
     values = atol.values() if isinstance(atol, dict) else [atol]
-    if any(not (float(a) > 0) for a in values):
-        raise ValueError(f"atol = {atol!r} must be positive")
+    if any(not (float(a) >= 0) for a in values):
+        raise ValueError(f"atol = {atol!r} must be >= 0")
 
 
 @dataclass(frozen=True)
@@ -80,7 +85,13 @@ class Rosenbrock:
     rtol : float
         Relative tolerance.
     atol : float or dict
-        Absolute tolerance, per variable label if a dict.
+        Absolute tolerance, per variable label if a dict (default 0: none).
+    scale_floor : float
+        The error of each unknown is measured against
+        ``atol + rtol * max(|y|, scale_floor * max |y| so far)``: relative to the unknown's
+        own scale, so the accuracy (and the steps) are the same at any amplitude of the
+        response; below ``scale_floor`` of its largest value an unknown is controlled
+        absolutely (decayed tails and zero crossings cost nothing extra).
     max_steps : int
         Step limit before a :class:`SolverError`.
     first_step, max_step : float
@@ -90,7 +101,8 @@ class Rosenbrock:
 
     method: str = "RODAS5"
     rtol: float = 1e-7
-    atol: float | dict = 1e-14
+    atol: float | dict = 0.0
+    scale_floor: float = 1e-7
     max_steps: int = 1_000_000
     first_step: float | None = None
     max_step: float = np.inf
@@ -99,12 +111,18 @@ class Rosenbrock:
         if self.method not in ("RODAS5", "RODAS4"):
             raise ValueError(f"method must be 'RODAS5' or 'RODAS4', got {self.method!r}")
         _check_tolerances(self.rtol, self.atol)
+        if not 0 <= self.scale_floor <= 1:
+            raise ValueError(f"scale_floor = {self.scale_floor!r} must satisfy "
+                             f"0 <= scale_floor <= 1")
         if self.max_steps < 1:
             raise ValueError(f"max_steps = {self.max_steps!r} must be >= 1")
         if not self.max_step > 0 or (self.first_step is not None and not self.first_step > 0):
             raise ValueError("first_step and max_step must be > 0")
 
-    def solve(self, system, y0, c, s_out, event: Event | None = None) -> Solution:
+    def solve(self, system, y0, c, s_out, event: Event | None = None,
+              jumps=None) -> Solution:
+        """Integrate; ``jumps`` (clock values, increasing) are kinks of the right-hand
+        side that every step lands on."""
         from . import rosenbrock as rb
 
         tab = rb.RODAS5 if self.method == "RODAS5" else rb.RODAS4
@@ -113,7 +131,8 @@ class Rosenbrock:
         result = np.zeros(2)
         status = system.rosenbrock(tab.gamma, float(tab.order), tab.A, tab.C, tab.H, y0, c, s_out,
                                  self.rtol, _atol_vector(self.atol, system._labels),
-                                 system.lower_bounds,
+                                 float(self.scale_floor), system.lower_bounds,
+                                 _jump_vector(jumps),
                                  self.first_step or 0.0, float(self.max_step), self.max_steps,
                                  0 if event is None else 1 + event.terminal,
                                  0.0 if event is None else float(event.level), Y, stats, result)
@@ -125,7 +144,8 @@ class Rosenbrock:
                         result[1])
 
     def describe(self) -> dict:
-        return {"name": self.method, "rtol": self.rtol, "atol": self.atol}
+        return {"name": self.method, "rtol": self.rtol, "atol": self.atol,
+                "scale_floor": self.scale_floor}
 
 
 class _Counted:
@@ -172,7 +192,10 @@ class Scipy:
             raise ValueError(f"method must be 'Radau', 'BDF' or 'LSODA', got {self.method!r}")
         _check_tolerances(self.rtol, self.atol)
 
-    def solve(self, system, y0, c, s_out, event: Event | None = None) -> Solution:
+    def solve(self, system, y0, c, s_out, event: Event | None = None,
+              jumps=None) -> Solution:
+        """Integrate; the span is split at ``jumps`` (kinks of the right-hand side) so no
+        ``solve_ivp`` call straddles one."""
         from scipy.integrate import solve_ivp
 
         fn = _Counted(system, c)
@@ -183,18 +206,30 @@ class Scipy:
             crossing.direction = 1.0
             crossing.terminal = event.terminal
             events = [crossing]
-        sol = solve_ivp(fn.f, (s_out[0], s_out[-1]), y0, method=self.method, t_eval=s_out,
-                        jac=fn.jac, rtol=self.rtol,
-                        atol=_atol_vector(self.atol, system.labels()), events=events)
-        if not sol.success:
-            raise SolverError(f"solve_ivp {self.method} failed at clock {sol.t[-1]:.6g} of "
-                              f"{s_out[-1]:.6g}: {sol.message}")
-        located = np.nan
-        if events is not None and sol.t_events[0].size:
-            located = float(sol.t_events[0][0])
+        inner = _jump_vector(jumps)
+        inner = inner[(inner > s_out[0]) & (inner < s_out[-1])]
+        edges = np.concatenate([[s_out[0]], inner, [s_out[-1]]])
         y = np.full((s_out.size, y0.size), np.nan)
-        y[:sol.y.shape[1]] = sol.y.T
-        return Solution(y, {"lu_decompositions": int(sol.nlu), "rhs_evaluations": fn.nf,
+        located, nlu, state = np.nan, 0, np.asarray(y0, dtype=float)
+        for a, b in zip(edges[:-1], edges[1:], strict=True):
+            inside = (s_out >= a) & ((s_out < b) | (b == s_out[-1]))
+            t_eval = np.union1d(s_out[inside], [a, b])
+            sol = solve_ivp(fn.f, (a, b), state, method=self.method, t_eval=t_eval,
+                            jac=fn.jac, rtol=self.rtol,
+                            atol=_atol_vector(self.atol, system.labels()),
+                            events=events if np.isnan(located) else None)
+            if not sol.success:
+                raise SolverError(f"solve_ivp {self.method} failed at clock {sol.t[-1]:.6g} "
+                                  f"of {s_out[-1]:.6g}: {sol.message}")
+            nlu += int(sol.nlu)
+            rows = np.searchsorted(s_out, sol.t[np.isin(sol.t, s_out[inside])])
+            y[rows] = sol.y.T[np.isin(sol.t, s_out[inside])]
+            if np.isnan(located) and events is not None and sol.t_events[0].size:
+                located = float(sol.t_events[0][0])
+                if event.terminal:
+                    break
+            state = sol.y[:, -1]
+        return Solution(y, {"lu_decompositions": nlu, "rhs_evaluations": fn.nf,
                             "jacobian_evaluations": fn.nj}, located)
 
     def describe(self) -> dict:
@@ -211,7 +246,9 @@ class Odeint:
     def __post_init__(self) -> None:
         _check_tolerances(self.rtol, self.atol)
 
-    def solve(self, system, y0, c, s_out, event: Event | None = None) -> Solution:
+    def solve(self, system, y0, c, s_out, event: Event | None = None,
+              jumps=None) -> Solution:
+        """Integrate; ``jumps`` (kinks of the right-hand side) are odeint's ``tcrit``."""
         from scipy.integrate import odeint
 
         if event is not None:
@@ -219,7 +256,7 @@ class Odeint:
         fn = _Counted(system, c)
         y, info = odeint(fn.f, y0, s_out, Dfun=fn.jac, tfirst=True, rtol=self.rtol,
                          atol=_atol_vector(self.atol, system.labels()), full_output=True,
-                         mxstep=1_000_000)
+                         mxstep=1_000_000, tcrit=None if jumps is None else _jump_vector(jumps))
         if info["message"] != "Integration successful.":
             raise SolverError(f"odeint failed: {info['message']}")
         return Solution(y, {"steps": int(info["nst"][-1]), "rhs_evaluations": fn.nf,

@@ -163,8 +163,9 @@ def _dense(y, ynew, d, theta, out):
                                                                          + theta * d[2, i])))
 
 
-def rosenbrock_kernel(rhs, jacobian, event, gamma, order, A, C, H, y0, c, s_out, rtol, atol, lower,
-                      h_init, h_max, max_steps, use_event, event_level, Y, stats, result):
+def rosenbrock_kernel(rhs, jacobian, event, gamma, order, A, C, H, y0, c, s_out, rtol, atol,
+                      floor, lower, jumps, h_init, h_max, max_steps, use_event, event_level, Y,
+                      stats, result):
     """Integrate ``y' = rhs(y)`` from ``s_out[0]`` to ``s_out[-1]``, writing ``Y[i]`` at
     ``s_out[i]``; returns a :data:`STATUS` code.
 
@@ -176,8 +177,16 @@ def rosenbrock_kernel(rhs, jacobian, event, gamma, order, A, C, H, y0, c, s_out,
         The method (:class:`Tableau`).
     y0, c, s_out
         Initial unknowns ``(m,)``, parameter vector, output clock values ``(n,)``.
-    rtol, atol, lower
-        Relative tolerance, absolute tolerances ``(m,)``, lower bounds ``(m,)`` (invariants).
+    rtol, atol, floor
+        Relative tolerance, absolute tolerances ``(m,)`` and the scale floor: the error of
+        unknown ``j`` is measured against ``atol[j] + rtol * max(|y_j|, |y_j new|,
+        floor * max |y_j| so far)``, so the accuracy is relative to each unknown's own scale
+        (the same steps at any amplitude of the response).
+    lower
+        Lower bounds ``(m,)`` (invariants): a step that crosses one is rejected.
+    jumps
+        Increasing clock values ``(k,)`` where the right-hand side is not smooth (kinks of
+        ``|rate(t)|``): a step ends exactly on each, so no step straddles one.
     h_init, h_max, max_steps
         First step (``<= 0``: automatic), largest step, step limit.
     use_event, event_level
@@ -200,6 +209,9 @@ def rosenbrock_kernel(rhs, jacobian, event, gamma, order, A, C, H, y0, c, s_out,
     yt = np.empty(m)
     W = np.empty((m, m))
     piv = np.empty(m, dtype=np.int64)
+    ymax = np.empty(m)
+    for j in range(m):
+        ymax[j] = floor * abs(y0[j])
     Y[0, :] = y0
     iout = 1
     result[0] = s
@@ -211,37 +223,65 @@ def rosenbrock_kernel(rhs, jacobian, event, gamma, order, A, C, H, y0, c, s_out,
         for i in range(1, n):
             Y[i, :] = y0
         return 0
+    ijump = 0
+    while ijump < jumps.size and jumps[ijump] <= s:
+        ijump += 1
+    eps = 2.220446049250313e-16
     if h_init > 0.0:
         h = min(h_init, span, h_max)
-    else:  # Hairer & Wanner's starting-step heuristic (first part)
+    else:
+        # Hairer & Wanner's starting-step heuristic (first part), over the unknowns with a
+        # scale of their own (nonzero at the start or a real absolute tolerance); the error
+        # control corrects a poor guess within a few steps.
         rhs(y, c, f)
         stats[2] += 1
         d0 = 0.0
         d1 = 0.0
         for j in range(m):
             sc = atol[j] + rtol * abs(y[j])
-            d0 += (y[j] / sc) ** 2
-            d1 += (f[j] / sc) ** 2
+            if y[j] != 0.0 or atol[j] > 1e-100:
+                d0 += (y[j] / sc) ** 2
+                d1 += (f[j] / sc) ** 2
         d0 = np.sqrt(d0 / m)
         d1 = np.sqrt(d1 / m)
         h = 0.01 * d0 / d1 if (d0 > 1e-5 and d1 > 1e-5) else 1e-6 * span
-        h = min(h, span, h_max)
-    h_min = 1e-14 * max(abs(s_end), span)
+        h = max(min(h, span, h_max), 1e-10 * min(span, h_max))
     expo = -1.0 / order
     fac_max = 6.0
+    from_jump = False
     steps = 0
     while iout < n:
         if steps >= max_steps:
             result[0] = s
             return 1
+        # the smallest step that still moves the clock (relative to where it is)
+        h_min = max(16.0 * eps * abs(s), 1e-300)
+        while ijump < jumps.size and jumps[ijump] <= s + h_min:
+            ijump += 1
+        h_free = h                    # the controller's step, before clipping
         last = s + h >= s_end
         if last:
             h = s_end - s
+        at_jump = False
+        if ijump < jumps.size and jumps[ijump] < s_end and s + h >= jumps[ijump] - h_min:
+            h = jumps[ijump] - s
+            last = False
+            at_jump = True
         if h < h_min:
             result[0] = s
             return 2
         steps += 1
-        jacobian(y, c, W)
+        if from_jump:
+            # the Jacobian just past the kink (one-sided): at y + delta f(y), delta << h,
+            # not at the kink itself, where it would take either side's value by round-off
+            rhs(y, c, f)
+            stats[2] += 1
+            delta = max(1e-8 * h, 64.0 * eps * abs(s))
+            for j in range(m):
+                yt[j] = y[j] + delta * f[j]
+            jacobian(yt, c, W)
+        else:
+            jacobian(y, c, W)
         stats[3] += 1
         inv = 1.0 / (h * gamma)
         for i in range(m):
@@ -267,8 +307,11 @@ def rosenbrock_kernel(rhs, jacobian, event, gamma, order, A, C, H, y0, c, s_out,
         violates = False
         for j in range(m):
             ynew[j] = u[j] + k[ns - 1, j]
-            sc = atol[j] + rtol * max(abs(y[j]), abs(ynew[j]))
-            err += (k[ns - 1, j] / sc) ** 2
+            sc = atol[j] + rtol * max(abs(y[j]), abs(ynew[j]), ymax[j])
+            if sc > 0.0:
+                err += (k[ns - 1, j] / sc) ** 2
+            elif k[ns - 1, j] != 0.0:    # no scale yet (an unknown at exactly zero)
+                err = np.inf
             if ynew[j] < lower[j] and y[j] >= lower[j]:
                 violates = True
         err = np.sqrt(err / m)
@@ -287,7 +330,11 @@ def rosenbrock_kernel(rhs, jacobian, event, gamma, order, A, C, H, y0, c, s_out,
                 for q in range(ns):
                     acc += H[r, q] * k[q, j]
                 d[r, j] = acc
-        s_new = s_end if last else s + h
+        if at_jump:
+            s_new = jumps[ijump]
+            ijump += 1
+        else:
+            s_new = s_end if last else s + h
         if s_end - s_new <= h_min:   # round-off short of the end: this step ends there
             last = True
             s_new = s_end
@@ -317,9 +364,15 @@ def rosenbrock_kernel(rhs, jacobian, event, gamma, order, A, C, H, y0, c, s_out,
                     result[0] = result[1]
                     return 0
             g_old = g_new
-        y[:] = ynew
+        for j in range(m):
+            y[j] = ynew[j]
+            ymax[j] = max(ymax[j], floor * abs(ynew[j]))
+        from_jump = at_jump
         s = s_new
-        h *= min(fac_max, max(0.2, 0.9 * err ** expo)) if err > 0.0 else fac_max
+        grow = min(fac_max, max(0.2, 0.9 * err ** expo)) if err > 0.0 else fac_max
+        h *= grow
+        if at_jump and grow >= 1.0:   # a step cut short by a jump: resume the free step
+            h = max(h, h_free)
         h = min(h, h_max)
         fac_max = 6.0
     result[0] = s
