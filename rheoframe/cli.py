@@ -28,6 +28,9 @@ def build_parser() -> argparse.ArgumentParser:
         pass
     else:
         add_subparser(sub)
+    from .sweep.cli import add_subparser as add_sweep
+
+    add_sweep(sub)
     return parser
 
 
