@@ -47,7 +47,7 @@ def _atomic_write(path: Path, data: bytes) -> None:
 
 
 def _write_json(path: Path, data: dict) -> None:
-    _atomic_write(path, json.dumps(data, indent=1, sort_keys=True).encode())
+    _atomic_write(path, json.dumps(data, indent=1).encode())
 
 
 def _read_json(path: Path) -> dict | None:
