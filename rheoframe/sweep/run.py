@@ -1,6 +1,7 @@
 """Drive a sweep on Dask distributed: a local cluster by default, or a scheduler's cluster.
 
-The driver submits every unfinished task, keyed by its content hash, and waits.  Workers
+The driver submits every unfinished task (Dask key: a run token and the task's content hash)
+and waits.  Workers
 write results, errors, heartbeats and checkpoints straight into the store, so the driver holds
 nothing that a kill could lose: rerunning the same command skips what finished and resumes
 what was interrupted.  Dask reschedules the tasks of a worker that dies; a task that keeps
@@ -12,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import uuid
 from pathlib import Path
 
 from tqdm.auto import tqdm
@@ -91,9 +93,10 @@ def run_sweep(
             return store
         from distributed import wait
 
+        token = uuid.uuid4().hex[:8]          # this run's Dask keys: never another run's results
         with _client(workers, scheduler) as client:
             futures = {
-                client.submit(execute, task, str(store.root), key=f"rheoframe-sweep-{task.key}",
+                client.submit(execute, task, str(store.root), key=f"sweep-{token}-{task.key}",
                               checkpoint_interval=checkpoint_interval,
                               numba_threads=numba_threads): task
                 for task in todo
