@@ -174,3 +174,17 @@ def test_shipped_specs_parse_and_build(path):
     assert all(t.parameters["n_cells"] == 4096 for t in tasks)
     assert sweep.grid["p0"] == pytest.approx([3.5 + 0.05 * i for i in range(11)])
     assert len(sweep.grid["seed"]) >= 2
+
+
+def test_the_documented_spec_parses():
+    import re
+
+    text = (SPECS.parent / "sweeps.md").read_text()
+    blocks = [b for b in re.findall(r"```toml\n(.*?)```", text, flags=re.DOTALL)
+              if "[material]" in b]
+    assert blocks
+    import tomllib
+
+    for block in blocks:
+        sweep = Sweep.from_dict(tomllib.loads(block))
+        assert len(sweep.validate()) == 18 and sweep.axes == ("p0", "seed")
