@@ -1,4 +1,8 @@
-"""``rheoframe sweep run|status|export``: run a sweep spec into a store, inspect it, export it."""
+"""``rheoframe sweep run|status|export``: run a sweep spec into a store, inspect it, export it.
+
+Bad specs and stores raise ``ValueError``/``OSError``, which ``rheoframe`` reports in one line
+(status 2); ``run`` exits with status 1 when tasks failed.
+"""
 
 from __future__ import annotations
 
@@ -47,18 +51,15 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentPa
 def _run(args: argparse.Namespace) -> None:
     from .spec import Sweep
 
-    try:
-        sweep = Sweep.from_file(args.spec)
-        store = sweep.run(args.store, workers=args.workers, scheduler=args.scheduler,
-                          progress=not args.quiet, retry_failed=args.retry_failed,
-                          checkpoint_interval=args.checkpoint_interval)
-    except (TypeError, ValueError, FileNotFoundError) as exc:
-        raise SystemExit(f"rheoframe sweep run: {exc}") from None
+    store = Sweep.from_file(args.spec).run(
+        args.store, workers=args.workers, scheduler=args.scheduler, progress=not args.quiet,
+        retry_failed=args.retry_failed, checkpoint_interval=args.checkpoint_interval)
     status = store.status()
     print(_summary(status))
     if status["failed"]:
-        raise SystemExit(f"{status['failed']} task(s) failed; see `rheoframe sweep status "
-                         f"{args.store}`, rerun with --retry-failed")
+        print(f"rheoframe sweep run: {status['failed']} task(s) failed; see 'rheoframe sweep "
+              f"status {args.store}', rerun with --retry-failed", file=sys.stderr)
+        raise SystemExit(1)
 
 
 def _summary(status: dict) -> str:
@@ -69,10 +70,7 @@ def _summary(status: dict) -> str:
 def _status(args: argparse.Namespace) -> None:
     from .store import open_store
 
-    try:
-        status = open_store(args.store).status()
-    except (FileNotFoundError, ValueError) as exc:
-        raise SystemExit(f"rheoframe sweep status: {exc}") from None
+    status = open_store(args.store).status()
     if args.json:
         json.dump(status, sys.stdout, indent=1)
         print()
@@ -90,10 +88,7 @@ def _label(point: dict) -> str:
 def _export(args: argparse.Namespace) -> None:
     from .store import open_store
 
-    try:
-        store = open_store(args.store)
-    except (FileNotFoundError, ValueError) as exc:
-        raise SystemExit(f"rheoframe sweep export: {exc}") from None
+    store = open_store(args.store)
     if args.netcdf:
         path = Path(args.netcdf)
         path.parent.mkdir(parents=True, exist_ok=True)

@@ -54,10 +54,11 @@ def checkpointing(cls: type, store: Store, task: Task, interval: float) -> type:
                 last["beat"] = now
                 store.mark_running(task.key, task.point, call=call, outputs=index + 1, of=n)
 
-        options.setdefault("checkpoint", store.checkpoint_path(task.key, call))
-        options.setdefault("checkpoint_interval", interval)
-        options.setdefault("resume", True)
-        options.setdefault("callback", heartbeat)
+        defaults = {"checkpoint": store.checkpoint_path(task.key, call),
+                    "checkpoint_interval": interval, "resume": True, "callback": heartbeat}
+        for name, value in defaults.items():
+            if options.get(name) is None:
+                options[name] = value
         return cls.respond(self, flow, times, **options)
 
     return type(cls.__name__, (cls,), {"respond": respond, "__qualname__": cls.__qualname__,
