@@ -226,3 +226,32 @@ def test_cli_status_and_exports(maxwell_store, tmp_path, capsys):
     direct = rf.protocols.Startup(rate=0.5, strain=3.0, n=31).run(
         rf.models.Maxwell(relaxation_time=0.5, modulus=1.0))
     assert np.allclose(first["stress_xy"], direct.shear_stress, rtol=1e-15, atol=0)
+
+
+def test_vertex_flow_curve_task_checkpoints_each_run_and_equals_direct(tmp_path, monkeypatch):
+    from rheoframe.models.vertex import VertexModel
+
+    protocol = {"name": "FlowCurve", "rates": [1e-2, 3e-2], "options": {"strain": 2.0, "n": 21}}
+    sweep = rs.Sweep("VertexModel", grid={"p0": [3.8]}, settings={"n_cells": 16},
+                     protocol=protocol)
+    (task,) = sweep.tasks()
+    store = Store.prepare(tmp_path / "s", sweep)
+    seen = []
+    real_save = Store.checkpoint_path
+
+    def spy(self, key, call=0):
+        seen.append(call)
+        return real_save(self, key, call)
+
+    monkeypatch.setattr(Store, "checkpoint_path", spy)
+    outcome = execute(task, str(store.root), checkpoint_interval=1e-3)
+    monkeypatch.undo()
+    assert outcome["status"] == "done", outcome
+    assert sorted(set(seen)) == [0, 1]                  # one checkpoint file per rate
+    assert not any((store.root / "checkpoints").iterdir())   # dropped once the result is in
+    direct = rf.protocols.FlowCurve(rates=[1e-2, 3e-2], options={"strain": 2.0, "n": 21}).run(
+        VertexModel(p0=3.8, n_cells=16))
+    ((point, stored),) = store.results()
+    assert point == {"p0": 3.8}
+    assert_same_result(stored, direct)
+    assert stored.model == "VertexModel"
