@@ -79,8 +79,6 @@ def test_empty_grid_is_one_task():
 def test_protocol_instance_is_accepted():
     import rheoframe as rf
 
-    if not hasattr(rf.protocols.FlowCurve, "to_dict"):
-        pytest.skip("needs the protocol contract's to_dict()")
     sweep = Sweep("Maxwell", protocol=rf.protocols.FlowCurve(rates=[0.1, 1.0]))
     assert sweep.tasks()[0].build_protocol().rates.tolist() == [0.1, 1.0]
 
@@ -117,7 +115,7 @@ def test_bad_specs_are_refused(spec, match):
 
 
 def test_bad_values_are_refused_before_running():
-    with pytest.raises(ValueError, match="protocol name"):
+    with pytest.raises(ValueError, match="unknown protocol 'Nope'"):
         Sweep("Maxwell", protocol={"name": "Nope"}).tasks()
     with pytest.raises(ValueError, match="rate"):
         Sweep("Maxwell", protocol=dict(STARTUP, rate=-1.0)).tasks()
@@ -154,9 +152,12 @@ def test_difference_allows_only_extensions():
 
 def test_canonical_protocol_fills_defaults():
     full = canonical_protocol({"name": "Startup", "rate": 1.0, "strain": 2.0})
-    assert full["name"] == "Startup" and full["rate"] == 1.0
-    if "n" in full:                         # to_dict() of the protocol contract
-        assert full == canonical_protocol(dict(full))
+    assert full["name"] == "Startup" and full["rate"] == 1.0 and full["n"] == 2001
+    assert full == canonical_protocol(dict(full))
+    # the same task, with or without a setting at its default: one key
+    a = Sweep("Maxwell", protocol={"name": "Startup", "rate": 1.0, "strain": 2.0}).tasks()
+    b = Sweep("Maxwell", protocol=full).tasks()
+    assert a[0].key == b[0].key
 
 
 SHIPPED = sorted(SPECS.glob("*.toml"))

@@ -59,32 +59,17 @@ def resolve_material(name: str) -> type:
     return obj
 
 
-def _protocols():
-    from rheoframe import protocols
-
-    return protocols
-
-
 def build_protocol(settings: dict):
-    """The protocol instance described by ``settings`` (``{"name": ..., **settings}``)."""
-    protocols = _protocols()
-    base = getattr(protocols, "Protocol", None)
-    if base is not None and hasattr(base, "from_dict"):
-        return base.from_dict(dict(settings))
-    settings = dict(settings)                   # before the protocol contract landed
-    name = settings.pop("name", None)
-    cls = getattr(protocols, str(name), None) if name is not None else None
-    if cls is None or name not in protocols.__all__:
-        raise ValueError(f"protocol name = {name!r} must be one of {sorted(protocols.__all__)}")
-    return cls(**settings)
+    """The protocol described by ``settings`` (``{"name": ..., **settings}``), through
+    :meth:`rheoframe.protocols.Protocol.from_dict`."""
+    from rheoframe.protocols import Protocol
+
+    return Protocol.from_dict(dict(settings))
 
 
 def canonical_protocol(settings: dict) -> dict:
     """``settings`` validated and completed with the protocol's defaults (``to_dict()``)."""
-    protocol = build_protocol(settings)
-    if hasattr(protocol, "to_dict"):
-        return _plain(protocol.to_dict())
-    return _plain(settings)
+    return _plain(build_protocol(settings).to_dict())
 
 
 def _plain(value: Any) -> Any:

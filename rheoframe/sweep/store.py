@@ -304,14 +304,21 @@ class Store:
     def to_xarray(self):
         """The finished results as an :class:`xarray.Dataset`.
 
-        Dimensions are the grid axes (coordinates: their values) followed by the result's axis
-        (``strain`` for startup, ``rate`` for flow curves, ...; its coordinate from the
-        results, which must agree).  Every result column (``stress_xy``, ``perimeter``,
-        ``orientation_xy``, ``time``, ...) is a float64 variable over all of them, NaN where a
-        task has not finished or a result is shorter; ``done`` (bool, grid dims) says which
-        tasks finished.  If every result has a single output (one-point flow curves on a
-        ``protocol.rates`` axis), the result axis is dropped and its column kept as a
-        variable.  ``attrs`` carry the spec (JSON) and the rheoframe version.
+        Dimensions are the grid axes (coordinates: their values), then one result axis:
+        the first of the results' axes (``strain`` then ``time`` for transient responses,
+        ``rate`` for flow curves, ...) on which all results agree (to 1e-9 relative; the
+        coordinate holds the values of a longest result).  Every other result column
+        (``shear_stress``, ``stress_xy``, ``perimeter``, ``orientation_xy``, ``time``, ...) is
+        a float64 variable over all dimensions, NaN where a task has not finished or a result
+        is shorter; ``done`` (bool, grid dims) says which tasks finished.  If every result has
+        a single output (one-point flow curves on a ``protocol.rates`` axis), there is no
+        result axis and every column is a variable over the grid.  ``attrs`` carry the spec
+        (JSON), the model, the protocol (JSON) and the rheoframe version.
+
+        Raises
+        ------
+        ValueError
+            If the results share no axis (e.g. startup runs at different rates and strains).
         """
         import xarray as xr
 
@@ -320,33 +327,27 @@ class Store:
         shape = sweep.shape
         done = np.zeros(shape, dtype=bool)
         found: dict[tuple, dict[str, np.ndarray]] = {}
-        axis_name = None
+        candidates: list[str] = []
         for task in sweep.tasks():
             if not self.is_done(task.key):
                 continue
             result = self.load_result(task.key)
-            name = getattr(result, "axis", None) or result._axes[0]
-            if axis_name not in (None, name):
-                raise ValueError(f"results have different axes ({axis_name!r}, {name!r})")
-            axis_name = name
+            if not candidates:
+                candidates = list(dict.fromkeys([*getattr(result, "_axes", ()), result.axis]))
             found[task.index] = result.columns()
             done[task.index] = True
         coords: dict[str, Any] = {axis: list(values) for axis, values in sweep.grid.items()}
         dims = list(sweep.axes)
         data: dict[str, Any] = {"done": (dims, done)}
         if found:
-            lengths = {len(cols[axis_name]) for cols in found.values()}
+            lengths = {len(next(iter(cols.values()))) for cols in found.values()}
             squeeze = lengths == {1}
             n = max(lengths)
             names = list(dict.fromkeys(k for cols in found.values() for k in cols))
-            if not squeeze:
-                longest = next(c[axis_name] for c in found.values() if len(c[axis_name]) == n)
-                for index, cols in found.items():
-                    own = cols[axis_name]
-                    if not np.allclose(own, longest[: own.size], rtol=1e-9, atol=0.0):
-                        raise ValueError(f"task {index} has other {axis_name} values than the "
-                                         f"rest; its results do not share a {axis_name} axis")
-                coords[axis_name] = longest
+            axis_name = None if squeeze else _shared_axis(found, candidates, n)
+            if axis_name is not None:
+                coords[axis_name] = next(c[axis_name] for c in found.values()
+                                         if len(c[axis_name]) == n)
                 names.remove(axis_name)
             for name in names:
                 array = np.full(shape + (() if squeeze else (n,)), np.nan)
@@ -359,3 +360,17 @@ class Store:
         attrs = {"spec": json.dumps(manifest["spec"]), "rheoframe": manifest["rheoframe"],
                  "model": sweep.material, "protocol": json.dumps(sweep.protocol)}
         return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+def _shared_axis(found: dict[tuple, dict[str, np.ndarray]], candidates: list[str],
+                 n: int) -> str:
+    """The first candidate axis on which every result agrees with a longest one."""
+    for name in candidates:
+        if not all(name in cols for cols in found.values()):
+            continue
+        longest = next(c[name] for c in found.values() if len(c[name]) == n)
+        if all(np.allclose(c[name], longest[: len(c[name])], rtol=1e-9, atol=0.0)
+               for c in found.values()):
+            return name
+    raise ValueError(f"the results share none of the axes {candidates} (same values in "
+                     "every task); use to_dataframe() or results()")
