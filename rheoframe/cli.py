@@ -28,6 +28,9 @@ def build_parser() -> argparse.ArgumentParser:
         pass
     else:
         add_subparser(sub)
+    from .fit.cli import add_subparser as add_fit
+
+    add_fit(sub)
     return parser
 
 

@@ -1,0 +1,228 @@
+"""What a fit reports: values, standard errors, covariance, correlations, chi-square,
+residuals and flags for degenerate parameter directions.
+
+Errors come from the linearised model at the optimum, ``cov = (J^T J)^-1`` with ``J`` the
+Jacobian of the weighted residuals.  With standard errors in the data the covariance is
+used as is (absolute errors, as ``curve_fit(absolute_sigma=True)``); without them it is
+scaled by the reduced chi-square (as lmfit and ``curve_fit`` do by default).  Directions in
+parameter space along which the data barely constrain the fit are found from the singular
+values ``s`` of ``J``: a direction with ``s_i / s_max < 1e-6`` is *degenerate* and every
+parameter with weight in it has an infinite error (``null`` in JSON); any pair of
+parameters with ``|correlation| > 0.95`` is reported as strongly correlated.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["FitResult", "DEGENERATE_RATIO", "CORRELATED"]
+
+DEGENERATE_RATIO = 1e-6
+CORRELATED = 0.95
+
+
+def _number(x: float) -> float | None:
+    return float(x) if np.isfinite(x) else None
+
+
+@dataclass
+class FitResult:
+    """The outcome of :func:`~rheoframe.fit.fit`.
+
+    Attributes
+    ----------
+    names : list of str
+        Varied parameters, in order.
+    values, errors : ndarray, shape (k,)
+        Best-fit values and standard errors (``inf`` along degenerate directions).
+    covariance, correlation : ndarray, shape (k, k)
+    chi2, reduced_chi2 : float
+        Sum of squared weighted residuals; divided by ``dof``.
+    dof, n_points : int
+        Degrees of freedom ``n_points - k``; number of fitted values.
+    residuals : list of dict of str to ndarray
+        Per data set, per column: ``(model - data) / error`` (unit errors when unweighted).
+    singular_values : ndarray, shape (k,)
+        Of the weighted Jacobian at the optimum.
+    degenerate : list of dict
+        Each degenerate direction: ``{"singular_value_ratio": r, "direction": {name: v}}``.
+    correlated : list of tuple
+        ``(name_a, name_b, correlation)`` for ``|correlation| > 0.95``.
+    at_bounds : list of str
+        Parameters that ended on a bound (their errors are not meaningful).
+    fixed : list of dict
+        Per data set, every parameter not varied, with its value.
+    weighted : bool
+        Whether the data carried standard errors.
+    success : bool, message : str, nfev : int, starts : list of float
+        Solver status, function evaluations, and the final cost of each start.
+    """
+
+    names: list[str]
+    values: np.ndarray
+    errors: np.ndarray
+    covariance: np.ndarray
+    correlation: np.ndarray
+    chi2: float
+    dof: int
+    n_points: int
+    residuals: list[dict[str, np.ndarray]]
+    singular_values: np.ndarray
+    degenerate: list[dict]
+    correlated: list[tuple]
+    at_bounds: list[str]
+    fixed: list[dict]
+    weighted: bool
+    success: bool
+    message: str
+    nfev: int
+    starts: list[float] = field(default_factory=list)
+    wall_time: float = float("nan")
+    model: str = ""
+    datasets: list[dict] = field(default_factory=list)
+    failures: int = 0
+
+    @property
+    def reduced_chi2(self) -> float:
+        """``chi2 / dof`` (nan when ``dof = 0``)."""
+        return self.chi2 / self.dof if self.dof > 0 else float("nan")
+
+    @property
+    def parameters(self) -> dict[str, float]:
+        """Best-fit values by name."""
+        return dict(zip(self.names, self.values.tolist(), strict=True))
+
+    def __getitem__(self, name: str) -> tuple[float, float]:
+        """``(value, error)`` of parameter ``name``."""
+        i = self.names.index(name)
+        return float(self.values[i]), float(self.errors[i])
+
+    @classmethod
+    def from_jacobian(cls, names, values, J, r, *, weighted: bool, split, **kwargs):
+        """Build the report from the weighted Jacobian ``J`` and residuals ``r`` at the
+        optimum; ``split(r)`` cuts ``r`` into per-data-set, per-column pieces."""
+        n, k = J.shape
+        dof = n - k
+        chi2 = float(r @ r)
+        _, s, vt = np.linalg.svd(J, full_matrices=False)
+        smax = s[0] if s.size and s[0] > 0 else 1.0
+        good = s > DEGENERATE_RATIO * smax
+        inv = np.where(good, 1.0 / np.where(good, s, 1.0) ** 2, 0.0)
+        cov = (vt.T * inv) @ vt
+        if not weighted and dof > 0:
+            cov = cov * (chi2 / dof)
+        err = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+        degenerate = []
+        for i in np.flatnonzero(~good):
+            direction = vt[i]
+            degenerate.append({"singular_value_ratio": float(s[i] / smax),
+                               "direction": dict(zip(names, direction.round(6).tolist(),
+                                                     strict=True))})
+            err = np.where(np.abs(direction) > 1e-3, np.inf, err)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            corr = cov / np.outer(err, err)
+        corr = np.where(np.isfinite(corr), corr, np.nan)
+        np.fill_diagonal(corr, 1.0)
+        correlated = [(names[i], names[j], float(corr[i, j]))
+                      for i in range(k) for j in range(i + 1, k)
+                      if np.isfinite(corr[i, j]) and abs(corr[i, j]) > CORRELATED]
+        return cls(list(names), np.asarray(values, float), err, cov, corr, chi2, dof, n,
+                   split(r), s, degenerate, correlated, weighted=weighted, **kwargs)
+
+    # --- output ------------------------------------------------------------------------
+
+    def to_dict(self) -> dict:
+        """The ``parameters.json`` content, exactly::
+
+            {"parameters": {name: {"value": v, "error": e}}, "correlation": {a: {b: r}},
+             "reduced_chi2": x, "dof": n, "n_points": m}
+
+        (non-finite numbers as ``null``).
+        """
+        return {
+            "parameters": {n: {"value": float(v), "error": _number(e)}
+                           for n, v, e in zip(self.names, self.values, self.errors,
+                                              strict=True)},
+            "correlation": {a: {b: _number(self.correlation[i, j])
+                                for j, b in enumerate(self.names)}
+                            for i, a in enumerate(self.names)},
+            "reduced_chi2": _number(self.reduced_chi2),
+            "dof": int(self.dof),
+            "n_points": int(self.n_points),
+        }
+
+    def details(self) -> dict:
+        """Everything else, as plain JSON: flags, fixed parameters, solver status."""
+        return {
+            "model": self.model,
+            "chi2": self.chi2,
+            "weighted": self.weighted,
+            "errors_from": "data" if self.weighted else "scatter (covariance scaled by "
+                                                        "reduced chi2)",
+            "covariance": [[_number(c) for c in row] for row in self.covariance],
+            "singular_values": self.singular_values.tolist(),
+            "degenerate": self.degenerate,
+            "strongly_correlated": [list(c) for c in self.correlated],
+            "at_bounds": self.at_bounds,
+            "fixed": self.fixed,
+            "datasets": self.datasets,
+            "success": self.success,
+            "message": self.message,
+            "nfev": self.nfev,
+            "starts": self.starts,
+            "failed_evaluations": self.failures,
+            "wall_time_s": self.wall_time,
+        }
+
+    def save(self, path: str | Path) -> Path:
+        """Write :meth:`to_dict` as JSON to ``path``; returns it."""
+        path = Path(path)
+        path.write_text(json.dumps(self.to_dict(), indent=2) + "\n")
+        return path
+
+    def report(self) -> str:
+        """A human-readable report (parameters, correlations, fit statistics, flags)."""
+        lines = [f"[[Fit: {self.model}]]",
+                 f"    data sets     = {len(self.residuals)}",
+                 f"    n_points      = {self.n_points}",
+                 f"    dof           = {self.dof}",
+                 f"    chi-square    = {self.chi2:.6g}",
+                 f"    reduced chi2  = {self.reduced_chi2:.6g}",
+                 f"    errors from   = {'data' if self.weighted else 'scatter'}",
+                 f"    success       = {self.success} ({self.message})",
+                 f"    evaluations   = {self.nfev}, starts: "
+                 + ", ".join(f"{c:.6g}" for c in self.starts),
+                 f"    wall time     = {self.wall_time:.2f} s",
+                 "[[Parameters]]"]
+        width = max(len(n) for n in self.names)
+        for n, v, e in zip(self.names, self.values, self.errors, strict=True):
+            rel = f"({100 * e / abs(v):.2f}%)" if np.isfinite(e) and v != 0 else ""
+            flag = "  at bound" if n in self.at_bounds else ""
+            lines.append(f"    {n:<{width}} = {v:.6g} +/- {e:.3g} {rel}{flag}")
+        if len(self.names) > 1:
+            lines.append("[[Correlations]]")
+            for i, a in enumerate(self.names):
+                for j in range(i + 1, len(self.names)):
+                    lines.append(f"    C({a}, {self.names[j]}) = {self.correlation[i, j]:+.4f}")
+        if self.degenerate or self.correlated or self.at_bounds or self.failures:
+            lines.append("[[Warnings]]")
+            for d in self.degenerate:
+                combo = " ".join(f"{v:+.3f}*{n}" for n, v in d["direction"].items()
+                                 if abs(v) > 1e-3)
+                lines.append(f"    degenerate direction (s/s_max = "
+                             f"{d['singular_value_ratio']:.2e}): {combo}")
+            for a, b, c in self.correlated:
+                lines.append(f"    strongly correlated: {a}, {b} ({c:+.4f})")
+            for n in self.at_bounds:
+                lines.append(f"    {n} ended on a bound; its error is not meaningful")
+            if self.failures:
+                lines.append(f"    {self.failures} trial evaluations failed to integrate")
+        lines.append("[[Fixed]]")
+        for d in self.fixed:
+            lines.append(f"    {d['label']}: " + ", ".join(f"{k}={v:g}" for k, v in
+                                                      d["values"].items()))
+        return "\n".join(lines) + "\n"
