@@ -53,18 +53,18 @@ def protocol_class(name: str) -> type:
 
 def _uniform_index(x: np.ndarray) -> tuple[int, np.ndarray] | None:
     """``(n, idx)`` with ``x == linspace(0, x[-1], n)[idx]``, or None if x is not on such
-    a grid (to a relative 1e-9)."""
-    if x.size < 2:
+    a grid (to a relative 1e-9) with ``n <= 10 len(x) + 1000``."""
+    if x.size < 2 or x[-1] <= 0:
         return None
-    h = np.min(np.diff(x))
-    idx = np.rint(x / h)
-    if not np.allclose(idx * h, x, rtol=1e-9, atol=1e-12 * x[-1]):
-        return None
-    n = int(idx[-1]) + 1
-    h = x[-1] / idx[-1]
-    if not np.allclose(idx * h, x, rtol=1e-9, atol=1e-12 * x[-1]) or n > 100 * x.size + 1000:
-        return None
-    return n, idx.astype(int)
+    step = np.min(np.diff(x))
+    for k in range(1, 11):
+        idx = np.rint(x / (step / k))
+        if idx[-1] < 1 or idx[-1] > 10 * x.size + 1000:
+            return None
+        h = x[-1] / idx[-1]
+        if np.allclose(idx * h, x, rtol=1e-9, atol=1e-12 * x[-1]):
+            return int(idx[-1]) + 1, idx.astype(int)
+    return None
 
 
 @dataclass

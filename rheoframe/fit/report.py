@@ -113,6 +113,7 @@ class FitResult:
         good = s > DEGENERATE_RATIO * smax
         inv = np.where(good, 1.0 / np.where(good, s, 1.0) ** 2, 0.0)
         cov = (vt.T * inv) @ vt
+        cov = 0.5 * (cov + cov.T)
         if not weighted and dof > 0:
             cov = cov * (chi2 / dof)
         err = np.sqrt(np.clip(np.diag(cov), 0.0, None))

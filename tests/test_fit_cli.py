@@ -1,0 +1,118 @@
+"""``rheoframe fit SPEC.toml --out DIR``: the round trip from files to parameters.json."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import rheoframe as rf
+from rheoframe.cli import main
+from rheoframe.fit import result_columns
+
+TRUE = {"p0_star": 3.83, "alpha": 0.4, "beta": 1.8, "tau_p": 0.15}
+
+
+def _write_data(tmp_path, seed=7, p0s=(3.6, 3.8, 3.95)):
+    """Noisy startup (stress, perimeter) and flow curves at several p0, and the spec."""
+    rng = np.random.default_rng(seed)
+    lines = ['model = "TissueModel"', 'vary = ["p0_star", "alpha", "beta", "tau_p"]',
+             "", "[initial]", "p0_star = 3.8", "alpha = 0.3", "beta = 2.0", "tau_p = 0.1", ""]
+    for p0 in p0s:
+        m = rf.models.TissueModel(p0=p0, **TRUE)
+        c = result_columns(rf.protocols.Startup(rate=1e-3, strain=8.0, n=81).run(m))
+        e, pe = np.full(81, 0.01), np.full(81, 0.003)
+        pd.DataFrame({"strain": c["strain"], "time": c["time"],
+                      "shear_stress": c["shear_stress"] + e * rng.normal(size=81),
+                      "shear_stress_error": e,
+                      "perimeter": c["perimeter"] + pe * rng.normal(size=81),
+                      "perimeter_error": pe}).to_csv(tmp_path / f"startup_{p0:.2f}.csv",
+                                                     index=False)
+        rates = np.geomspace(1e-3, 1.0, 12)
+        c = result_columns(rf.protocols.FlowCurve(rates).run(m))
+        e = 0.03 * np.abs(c["shear_stress"])
+        pd.DataFrame({"rate": rates, "shear_stress": c["shear_stress"] + e * rng.normal(size=12),
+                      "shear_stress_error": e}).to_csv(tmp_path / f"flow_{p0:.2f}.csv",
+                                                       index=False)
+        lines += ["[[data]]", 'protocol = "Startup"', "settings = { rate = 1e-3 }",
+                  f"fixed = {{ p0 = {p0} }}", f'file = "startup_{p0:.2f}.csv"', "",
+                  "[[data]]", 'protocol = "FlowCurve"', f"fixed = {{ p0 = {p0} }}",
+                  f'file = "flow_{p0:.2f}.csv"', ""]
+    spec = tmp_path / "spec.toml"
+    spec.write_text("\n".join(lines))
+    return spec
+
+
+def test_cli_round_trip(tmp_path, capsys):
+    spec = _write_data(tmp_path)
+    out = tmp_path / "out"
+    assert main(["fit", str(spec), "--out", str(out)]) == 0
+    result = json.loads((out / "parameters.json").read_text())
+    assert set(result) == {"parameters", "correlation", "reduced_chi2", "dof", "n_points"}
+    assert list(result["parameters"]) == list(TRUE)
+    for name, true in TRUE.items():
+        p = result["parameters"][name]
+        assert set(p) == {"value", "error"}
+        assert abs(p["value"] - true) < 3 * p["error"], (name, p)
+        assert p["error"] < 0.1 * true
+        assert result["correlation"][name][name] == 1.0
+        for other in TRUE:
+            assert result["correlation"][name][other] == result["correlation"][other][name]
+    assert result["n_points"] == 3 * (2 * 81 + 12) and result["dof"] == result["n_points"] - 4
+    assert 0.7 < result["reduced_chi2"] < 1.3
+    for p0 in ("3.60", "3.80", "3.95"):
+        for kind in ("startup", "flow"):
+            assert (out / f"{kind}_{p0}.png").stat().st_size > 10_000
+            curve = pd.read_csv(out / f"{kind}_{p0}_fit.csv")
+            res = pd.read_csv(out / f"{kind}_{p0}_residuals.csv")
+            assert "shear_stress" in curve and "shear_stress_residual" in res
+    # the residual file is consistent with the fitted curve and the data
+    res = pd.read_csv(out / "startup_3.60_residuals.csv")
+    np.testing.assert_allclose(
+        res.shear_stress_residual,
+        (res.shear_stress_fit - res.shear_stress) / res.shear_stress_error, rtol=1e-6,
+        atol=1e-8)
+    report = (out / "report.txt").read_text()
+    assert "reduced chi2" in report and "alpha" in report
+    details = json.loads((out / "fit_details.json").read_text())
+    assert details["errors_from"] == "data" and len(details["datasets"]) == 6
+    assert "wrote" in capsys.readouterr().out
+
+
+def test_cli_spec_errors(tmp_path):
+    spec = tmp_path / "spec.toml"
+    spec.write_text('model = "TissueModel"\nvary = ["alpha"]\nfoo = 1\n[[data]]\n'
+                    'protocol = "FlowCurve"\nfile = "x.csv"\n')
+    with pytest.raises(ValueError, match=r"spec\.toml: unknown key\(s\) \['foo'\]"):
+        main(["fit", str(spec), "--out", str(tmp_path / "o")])
+    spec.write_text('model = "TissueModel"\nvary = ["alpha"]\n[[data]]\n'
+                    'protocol = "FlowCurve"\nfixed = { p0 = 3.7 }\nfile = "x.csv"\n')
+    with pytest.raises(FileNotFoundError, match="x.csv"):
+        main(["fit", str(spec), "--out", str(tmp_path / "o")])
+    spec.write_text('model = "TissueModel"\nvary = ["alpha"]\n[[data]]\nfile = "x.csv"\n')
+    with pytest.raises(ValueError, match=r"data\[0\] needs 'protocol'"):
+        main(["fit", str(spec), "--out", str(tmp_path / "o")])
+
+
+def test_posterior_agrees_with_linearised_errors(tmp_path):
+    """emcee around a well-determined Maxwell fit: posterior widths match the covariance
+    errors (the model is nearly linear there), and the CLI writes the corner plot."""
+    from rheoframe.fit import Dataset, FitProblem, fit
+    from rheoframe.fit.bayes import corner_plot, sample_posterior
+
+    rng = np.random.default_rng(0)
+    x = np.linspace(0.0, 3.0, 31)
+    y = 2.0 * 0.5 * 3.0 * (1 - np.exp(-x / 0.5 / 3.0))
+    d = Dataset("Startup", "strain", x, {"shear_stress": y + 0.02 * rng.normal(size=31)},
+                {"shear_stress": np.full(31, 0.02)}, {"rate": 0.5})
+    problem = FitProblem("Maxwell", [d], ["modulus", "relaxation_time"])
+    result = fit(problem)
+    post = sample_posterior(problem, result, walkers=12, steps=300, seed=1)
+    std = post.samples.std(axis=0)
+    np.testing.assert_allclose(std, result.errors, rtol=0.25)
+    assert np.all(np.abs(post.samples.mean(axis=0) - result.values) < 0.3 * result.errors)
+    a, b = (sample_posterior(problem, result, walkers=12, steps=12, seed=3) for _ in range(2))
+    np.testing.assert_array_equal(a.samples, b.samples)      # seeded
+    assert corner_plot(post, tmp_path / "corner.png").stat().st_size > 10_000

@@ -1,0 +1,131 @@
+"""Data in: files, frames and results; bad data is rejected naming the file and column."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import rheoframe as rf
+import rheoframe.fit as rff
+
+
+def _frame(n=11):
+    x = np.linspace(0.0, 2.0, n)
+    return pd.DataFrame({"strain": x, "time": x / 0.1, "shear_stress": 0.5 * x,
+                         "shear_stress_error": np.full(n, 0.01), "perimeter": 3.9 + 0 * x})
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".tsv", ".txt", ".xlsx"])
+def test_file_formats_round_trip(tmp_path, suffix):
+    frame = _frame()
+    path = tmp_path / f"startup{suffix}"
+    if suffix == ".xlsx":
+        frame.to_excel(path, index=False)
+    else:
+        frame.to_csv(path, index=False, sep={".csv": ",", ".tsv": "\t", ".txt": " "}[suffix])
+    d = rff.load_dataset(path, "Startup", settings={"rate": 0.1}, fixed={"p0": 3.7})
+    assert d.x_name == "strain" and d.label == "startup"
+    assert list(d.observed) == ["shear_stress", "perimeter"]     # time is an axis
+    assert list(d.errors) == ["shear_stress"]
+    np.testing.assert_allclose(d.observed["shear_stress"], frame["shear_stress"], rtol=1e-14)
+
+
+def _write(tmp_path, frame, name="bad.csv"):
+    path = tmp_path / name
+    frame.to_csv(path, index=False)
+    return path
+
+
+@pytest.mark.parametrize("mutate, message", [
+    (lambda f: f.assign(shear_stress=f.shear_stress.where(f.index != 3)),
+     r"bad\.csv: column 'shear_stress' has 1 NaN .* row 3"),
+    (lambda f: f.assign(shear_stress_error=f.shear_stress_error.where(f.index != 2, 0.0)),
+     r"bad\.csv: column 'shear_stress_error' must be > 0; row 2"),
+    (lambda f: f.assign(shear_stress_error=-f.shear_stress_error),
+     r"bad\.csv: column 'shear_stress_error' must be > 0"),
+    (lambda f: f.iloc[[0, 2, 1, 3, 4]],
+     r"bad\.csv: column 'strain' is not sorted"),
+    (lambda f: f.assign(strain=f.strain.where(f.index != 4, f.strain[3])),
+     r"bad\.csv: column 'strain' has duplicate value"),
+    (lambda f: f.drop(columns=["strain", "time"]),
+     r"bad\.csv: missing x column; Startup data need one of \['strain', 'time'\]"),
+    (lambda f: f.drop(columns=["shear_stress"]),
+     r"bad\.csv: column 'shear_stress_error' has no observed column 'shear_stress'"),
+    (lambda f: f.assign(perimeter=["a"] + [3.9] * (len(f) - 1)),
+     r"bad\.csv: column 'perimeter' has a non-numeric value 'a' at row 0"),
+])
+def test_bad_data_is_rejected_naming_file_and_column(tmp_path, mutate, message):
+    path = _write(tmp_path, mutate(_frame()))
+    with pytest.raises(ValueError, match=message):
+        rff.load_dataset(path, "Startup", settings={"rate": 0.1})
+
+
+def test_missing_named_column_and_unknown_format(tmp_path):
+    path = _write(tmp_path, _frame())
+    with pytest.raises(ValueError, match=r"bad\.csv: missing column 'orientation_xy'"):
+        rff.load_dataset(path, "Startup", columns=["orientation_xy"])
+    other = tmp_path / "data.json"
+    other.write_text("{}")
+    with pytest.raises(ValueError, match=r"data\.json: unknown data format '\.json'"):
+        rff.load_dataset(other, "Startup")
+    with pytest.raises(FileNotFoundError, match="nope.csv"):
+        rff.load_dataset(tmp_path / "nope.csv", "Startup")
+    with pytest.raises(ValueError, match="cannot be fitted"):
+        rff.from_frame(_frame(), "Oscillatory")
+
+
+def test_dataframe_and_result_sources():
+    m = rf.models.TissueModel(p0=3.7)
+    r = rf.protocols.Startup(rate=1e-3, strain=5.0, n=51).run(m)
+    d = rff.from_result(r, ["shear_stress", "perimeter", "orientation_xy"], fixed={"p0": 3.7})
+    assert d.protocol == "Startup" and d.settings == {"rate": 1e-3} and d.x_name == "strain"
+    # a fit to the exact model output: residuals at rounding level, true values recovered
+    res = rff.fit(rff.FitProblem("TissueModel", [d], ["alpha", "beta"],
+                                 initial={"alpha": 0.3, "beta": 1.8}))
+    np.testing.assert_allclose(res.values, [0.36, 2.0], rtol=1e-6)
+    f = rf.protocols.FlowCurve(np.geomspace(1e-3, 1, 5)).run(m)
+    frame = f.to_dataframe()
+    frame["shear_stress"] = frame["stress_xy"]
+    d2 = rff.from_frame(frame, "FlowCurve", columns=["shear_stress"])
+    assert d2.x_name == "rate" and d2.source == "DataFrame"
+
+
+def test_uniform_grid_subsets_run_on_the_protocol_grid():
+    """Every other point of a uniform startup grid, offset from 0 by an odd step: the
+    protocol runs on the finer grid and is sampled at the data's strains (same numbers as
+    a direct run)."""
+    m = rf.models.TissueModel(p0=3.7)
+    full = rf.protocols.Startup(rate=1e-3, strain=4.0, n=41).run(m)
+    x = full.strain[3::2]
+    d = rff.Dataset("Startup", "strain", x, {"shear_stress": full.shear_stress[3::2]},
+                    settings={"rate": 1e-3}, fixed={"p0": 3.7})
+    g = d.grid()
+    assert g.protocol.n == 40 and g.index.tolist() == list(range(3, 40, 2))   # 0..3.9
+    np.testing.assert_allclose(g.run(m)["shear_stress"], full.shear_stress[3::2], rtol=1e-6,
+                               atol=1e-9)
+
+
+def test_settings_the_data_determine_are_refused():
+    with pytest.raises(ValueError, match="settings.strain comes from the data"):
+        rff.Dataset("Startup", "strain", np.linspace(0, 1, 5), {"shear_stress": np.zeros(5)},
+                    settings={"rate": 1.0, "strain": 2.0}).grid()
+    with pytest.raises(ValueError, match="settings.rates comes from the data"):
+        rff.Dataset("FlowCurve", "rate", np.array([1.0, 2.0]), {"shear_stress": np.ones(2)},
+                    settings={"rates": [1.0]}).grid()
+    with pytest.raises(ValueError, match="need an x column from"):
+        rff.Dataset("FlowCurve", "strain", np.array([1.0, 2.0]), {"shear_stress": np.ones(2)})
+
+
+def test_frequency_sweep_fit_maxwell_saos():
+    """SAOS of a UCM fluid, G' = G (w lam)^2 / (1 + (w lam)^2), G'' = G w lam / (1 + ...):
+    a fit of both moduli recovers G and lam."""
+    G, lam = 2.0, 0.5
+    w = np.geomspace(0.3, 30.0, 5)
+    wl = w * lam
+    obs = {"storage_modulus": G * wl**2 / (1 + wl**2), "loss_modulus": G * wl / (1 + wl**2)}
+    err = {k: 0.01 * v for k, v in obs.items()}
+    d = rff.Dataset("FrequencySweep", "frequency", w, obs, err)
+    res = rff.fit(rff.FitProblem("Maxwell", [d], ["modulus", "relaxation_time"]))
+    np.testing.assert_allclose(res.values, [G, lam], rtol=1e-4)
+    assert res.reduced_chi2 < 1e-3      # exact data: chi2 ~ 0
