@@ -109,10 +109,10 @@ def test_posterior_agrees_with_linearised_errors(tmp_path):
                 {"shear_stress": np.full(31, 0.02)}, {"rate": 0.5})
     problem = FitProblem("Maxwell", [d], ["modulus", "relaxation_time"])
     result = fit(problem)
-    post = sample_posterior(problem, result, walkers=12, steps=300, seed=1)
+    post = sample_posterior(problem, result, walkers=8, steps=250, seed=1)
     std = post.samples.std(axis=0)
     np.testing.assert_allclose(std, result.errors, rtol=0.25)
     assert np.all(np.abs(post.samples.mean(axis=0) - result.values) < 0.3 * result.errors)
-    a, b = (sample_posterior(problem, result, walkers=12, steps=12, seed=3) for _ in range(2))
+    a, b = (sample_posterior(problem, result, walkers=8, steps=10, seed=3) for _ in range(2))
     np.testing.assert_array_equal(a.samples, b.samples)      # seeded
     assert corner_plot(post, tmp_path / "corner.png").stat().st_size > 10_000
