@@ -1,0 +1,107 @@
+"""Jacobian choices for rheoframe.fit: accuracy and cost, and the wall time of a joint fit.
+
+A joint fit of the tissue model to 8 curves (startup stress + perimeter and flow curves at
+four p0, 2 % noise) varying p0*, alpha, beta, tau_p.  For each Jacobian method and
+integrator tolerance: the error of one Jacobian against a tight reference (central
+differences at rtol 1e-12, step 1e-4, checked against step 2e-4), its wall time, and the
+whole fit (wall time, evaluations, largest parameter deviation from the reference fit, in
+standard errors).
+
+Run: ``python benchmarks/fit_jacobian.py [--out DIR]`` (prints a table, saves a plot).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+import rheoframe as rf
+import rheoframe.fit as rff
+from rheoframe.solvers import Rosenbrock
+
+TRUE = {"p0_star": 3.85, "alpha": 0.36, "beta": 2.0, "tau_p": 0.1}
+
+
+def datasets(seed: int = 0) -> list:
+    rng = np.random.default_rng(seed)
+    out = []
+    for p0 in (3.6, 3.75, 3.9, 4.0):
+        m = rf.models.TissueModel(p0=p0, **TRUE)
+        c = rff.result_columns(rf.protocols.Startup(rate=1e-3, strain=10.0, n=101).run(m))
+        err = {"shear_stress": np.full(101, 0.01), "perimeter": np.full(101, 0.005)}
+        out.append(rff.Dataset("Startup", "strain", c["strain"],
+                               {k: c[k] + e * rng.normal(size=101) for k, e in err.items()},
+                               err, {"rate": 1e-3}, {"p0": p0}, f"startup {p0}"))
+        rates = np.geomspace(1e-3, 1.0, 10)
+        y = rff.result_columns(rf.protocols.FlowCurve(rates).run(m))["shear_stress"]
+        e = 0.02 * np.abs(y)
+        out.append(rff.Dataset("FlowCurve", "rate", rates, {"shear_stress": y + e *
+                               rng.normal(size=10)}, {"shear_stress": e}, {}, {"p0": p0},
+                               f"flow {p0}"))
+    return out
+
+
+def problem(data, jacobian: str, rtol: float) -> rff.FitProblem:
+    return rff.FitProblem("TissueModel", data, list(TRUE), solver=Rosenbrock(rtol=rtol),
+                          jacobian=jacobian,
+                          initial={"p0_star": 3.8, "alpha": 0.3, "beta": 1.7, "tau_p": 0.2})
+
+
+def main(out: Path) -> None:
+    data = datasets()
+    ref = problem(data, "central", 1e-12)
+    theta = np.array(list(TRUE.values()))
+    J_ref = ref.jacobian(theta)
+    scale = np.abs(J_ref).max(axis=0)
+    reference_fit = rff.fit(ref)
+    rows = []
+    for method, rtol in [("central", 1e-10), ("forward", 1e-10), ("2-point", 1e-10),
+                         ("central", 1e-7), ("2-point", 1e-7)]:
+        prob = problem(data, method, rtol)
+        if method == "2-point":
+            from scipy.optimize._numdiff import approx_derivative
+
+            r0 = prob.residuals(theta)
+            clock = time.perf_counter()
+            J = approx_derivative(prob.residuals, theta, f0=r0, method="2-point")
+        else:
+            clock = time.perf_counter()
+            J = prob.jacobian(theta)
+        t_jac = time.perf_counter() - clock
+        err = float(np.max(np.abs(J - J_ref).max(axis=0) / scale))
+        res = rff.fit(prob)
+        dev = float(np.max(np.abs(res.values - reference_fit.values) / reference_fit.errors))
+        rows.append((method, rtol, err, t_jac, res.wall_time, res.nfev, dev))
+    print(f"joint fit: {len(data)} curves, {ref.n_points} points, 4 parameters; reference "
+          f"fit {reference_fit.wall_time:.2f} s, reduced chi2 {reference_fit.reduced_chi2:.3f}")
+    print(f"{'jacobian':>9} {'rtol':>7} {'J error':>9} {'J time s':>9} {'fit s':>7} "
+          f"{'nfev':>5} {'max dev/err':>12}")
+    for method, rtol, err, tj, tf, nfev, dev in rows:
+        print(f"{method:>9} {rtol:>7.0e} {err:>9.2e} {tj:>9.3f} {tf:>7.2f} {nfev:>5d} "
+              f"{dev:>12.2e}")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5, 3.6))
+    for method, rtol, err, _tj, tf, _n, _d in rows:
+        ax.loglog(tf, err, "o")
+        ax.annotate(f"{method}, rtol {rtol:.0e}", (tf, err), fontsize=7,
+                    xytext=(4, 2), textcoords="offset points")
+    ax.set_xlabel("fit wall time (s)")
+    ax.set_ylabel("Jacobian error (rel. to column max)")
+    ax.set_title("rheoframe.fit Jacobians (8 curves, 4 parameters)", fontsize=9)
+    fig.tight_layout()
+    out.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out / "fit_jacobian.png", dpi=110)
+    print(f"saved {out / 'fit_jacobian.png'}")
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--out", type=Path, default=Path("docs"))
+    main(parser.parse_args().out)
