@@ -29,8 +29,10 @@ def build_parser() -> argparse.ArgumentParser:
     else:
         add_subparser(sub)
     from .fit.cli import add_subparser as add_fit
+    from .fit.paper import add_subparser as add_paper
 
     add_fit(sub)
+    add_paper(sub)
     return parser
 
 

@@ -58,6 +58,8 @@ class FitResult:
         Per data set, every parameter not varied, with its value.
     weighted : bool
         Whether the data carried standard errors.
+    covariance_scaled : bool
+        Whether the covariance was multiplied by the reduced chi-square.
     success : bool, message : str, nfev : int, starts : list of float
         Solver status, function evaluations, and the final cost of each start.
     """
@@ -85,6 +87,7 @@ class FitResult:
     model: str = ""
     datasets: list[dict] = field(default_factory=list)
     failures: int = 0
+    covariance_scaled: bool = False
 
     @property
     def reduced_chi2(self) -> float:
@@ -102,9 +105,11 @@ class FitResult:
         return float(self.values[i]), float(self.errors[i])
 
     @classmethod
-    def from_jacobian(cls, names, values, J, r, *, weighted: bool, split, **kwargs):
+    def from_jacobian(cls, names, values, J, r, *, weighted: bool, split, scaled=None,
+                      **kwargs):
         """Build the report from the weighted Jacobian ``J`` and residuals ``r`` at the
-        optimum; ``split(r)`` cuts ``r`` into per-data-set, per-column pieces."""
+        optimum; ``split(r)`` cuts ``r`` into per-data-set, per-column pieces; ``scaled``
+        (default: not ``weighted``) multiplies the covariance by the reduced chi-square."""
         n, k = J.shape
         dof = n - k
         chi2 = float(r @ r)
@@ -114,7 +119,8 @@ class FitResult:
         inv = np.where(good, 1.0 / np.where(good, s, 1.0) ** 2, 0.0)
         cov = (vt.T * inv) @ vt
         cov = 0.5 * (cov + cov.T)
-        if not weighted and dof > 0:
+        scaled = (not weighted) if scaled is None else scaled
+        if scaled and dof > 0:
             cov = cov * (chi2 / dof)
         err = np.sqrt(np.clip(np.diag(cov), 0.0, None))
         degenerate = []
@@ -132,9 +138,15 @@ class FitResult:
                       for i in range(k) for j in range(i + 1, k)
                       if np.isfinite(corr[i, j]) and abs(corr[i, j]) > CORRELATED]
         return cls(list(names), np.asarray(values, float), err, cov, corr, chi2, dof, n,
-                   split(r), s, degenerate, correlated, weighted=weighted, **kwargs)
+                   split(r), s, degenerate, correlated, weighted=weighted,
+                   covariance_scaled=bool(scaled), **kwargs)
 
     # --- output ------------------------------------------------------------------------
+
+    def _errors_from(self) -> str:
+        if not self.weighted:
+            return "scatter (covariance scaled by reduced chi2)"
+        return "data, scaled by reduced chi2" if self.covariance_scaled else "data"
 
     def to_dict(self) -> dict:
         """The ``parameters.json`` content, exactly::
@@ -162,8 +174,7 @@ class FitResult:
             "model": self.model,
             "chi2": self.chi2,
             "weighted": self.weighted,
-            "errors_from": "data" if self.weighted else "scatter (covariance scaled by "
-                                                        "reduced chi2)",
+            "errors_from": self._errors_from(),
             "covariance": [[_number(c) for c in row] for row in self.covariance],
             "singular_values": self.singular_values.tolist(),
             "degenerate": self.degenerate,
@@ -193,7 +204,7 @@ class FitResult:
                  f"    dof           = {self.dof}",
                  f"    chi-square    = {self.chi2:.6g}",
                  f"    reduced chi2  = {self.reduced_chi2:.6g}",
-                 f"    errors from   = {'data' if self.weighted else 'scatter'}",
+                 f"    errors from   = {self._errors_from()}",
                  f"    success       = {self.success} ({self.message})",
                  f"    evaluations   = {self.nfev}, starts: "
                  + ", ".join(f"{c:.6g}" for c in self.starts),

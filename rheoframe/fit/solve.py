@@ -44,7 +44,7 @@ def start_points(problem: FitProblem, starts: int, seed: int) -> list[np.ndarray
 
 def fit(problem: FitProblem, *, starts: int = 1, seed: int = 0, max_nfev: int | None = None,
         ftol: float = 1e-10, xtol: float = 1e-10, gtol: float = 1e-10,
-        verbose: int = 0) -> FitResult:
+        scale_covariance: bool | None = None, verbose: int = 0) -> FitResult:
     """Fit ``problem``; returns the report of the best of ``starts`` starts.
 
     Parameters
@@ -59,6 +59,10 @@ def fit(problem: FitProblem, *, starts: int = 1, seed: int = 0, max_nfev: int | 
         Function-evaluation limit per start (default: scipy's, ``100 k``).
     ftol, xtol, gtol : float
         Termination tolerances of ``least_squares``.
+    scale_covariance : bool, optional
+        Scale the covariance by the reduced chi-square.  Default: only when the data carry
+        no errors.  Set it where the errors are known but the model is only approximate
+        (e.g. the continuum model against vertex simulations), as lmfit does by default.
     verbose : int
         ``least_squares`` verbosity.
     """
@@ -93,8 +97,10 @@ def fit(problem: FitProblem, *, starts: int = 1, seed: int = 0, max_nfev: int | 
     fixed = [{"label": d.label, "values": {k: v for k, v in problem.values(best.x, d).items()
                                             if k not in problem.vary}}
              for d in problem.datasets]
+    weighted = all(problem.weighted)
+    scale = (not weighted) if scale_covariance is None else bool(scale_covariance)
     return FitResult.from_jacobian(
-        problem.vary, best.x, np.asarray(J), r, weighted=all(problem.weighted), split=split,
+        problem.vary, best.x, np.asarray(J), r, weighted=weighted, scaled=scale, split=split,
         at_bounds=at_bounds, fixed=fixed, success=bool(best.success),
         message=str(best.message), nfev=nfev, starts=costs,
         wall_time=time.perf_counter() - clock, model=problem.model.__name__,

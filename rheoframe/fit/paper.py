@@ -1,0 +1,496 @@
+"""``rheoframe paper``: the paper's loop closed -- vertex simulations, the continuum model
+fitted to them, side by side.
+
+1. **Vertex runs** through the sweep engine (:mod:`rheoframe.sweep`, resumable: rerun the
+   same command after any kill): shear startup from rest for every target shape index
+   ``p0``, seed and rate.  The startup at ``gd = 1e-3`` is Fig. 2 (left); the steady state
+   of each run (after the transient found by pymbar's equilibration detection) gives the
+   flow curves of Fig. 3 (left).
+2. **Joint fit** of :class:`~rheoframe.models.TissueModel` to all of it (seed-averaged
+   stress, orientation and perimeter; startup curves and flow curves at every ``p0``):
+   ``p0_star, alpha, beta, tau_p`` plus the unit mapping (:mod:`.mapping`): the stress
+   scale ``C`` and ``orientation_scale`` are fitted, the time scale ``tau0`` is fixed at 1
+   (vertex time unit ``zeta / kA``, the paper's choice) unless ``--vary-time-scale``.
+3. **Outputs** in ``--out DIR``: ``parameters.json`` (the schema of ``rheoframe fit``),
+   ``report.txt``, ``table.md`` (fitted against the paper's values and the vertex model's
+   own rigidity transition), ``fig2_startup.png`` and ``fig3_flow_curves.png`` (vertex left,
+   fitted continuum right, coloured by ``p0``), the per-curve fit figures and CSVs under
+   ``fits/``, and the sweep store under ``store/``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from .columns import result_columns
+from .dataset import Dataset
+from .problem import FitProblem
+from .solve import fit
+
+__all__ = ["PaperSettings", "PAPER_VALUES", "run_paper", "add_subparser", "p0_colour",
+           "steady_mean", "rigidity_transition"]
+
+#: The paper's best-fit values (Appendix).
+PAPER_VALUES = {"p0_star": 3.85, "alpha": 0.36, "beta": 2.0, "tau_p": 0.1}
+
+#: The paper's colour coding of Figs. 2 and 3: p0 = 3.50, 3.55, ... 4.00 in black, red,
+#: green, ... orange, with p0* = 3.85 in purple (gnuplot-like sequence; our reading).
+_COLOURS = ["black", "red", "green", "blue", "magenta", "cyan", "goldenrod", "purple",
+            "saddlebrown", "grey", "orange"]
+
+
+def p0_colour(p0: float) -> str:
+    """The paper's colour for target shape index ``p0`` (nearest of 3.50, 3.55, ... 4.00)."""
+    i = int(np.clip(np.rint((p0 - 3.5) / 0.05), 0, len(_COLOURS) - 1))
+    return _COLOURS[i]
+
+
+@dataclass(frozen=True)
+class PaperSettings:
+    """What ``rheoframe paper`` runs.  The defaults are the paper's protocol (a cluster run:
+    see ``docs/paper.md`` for cost estimates); :meth:`quick` is the 2-core version.
+
+    Parameters
+    ----------
+    cells : int
+        Cells per tiling ``N_c`` (the paper: 4096).
+    seeds : int
+        Tilings per ``(p0, rate)`` (seeds ``0 .. seeds - 1``).
+    strain : float
+        Strain of every startup run (the paper: 10).
+    n : int
+        Outputs per run.
+    p0s : tuple of float
+        Target shape indices (the paper: 3.50, 3.55, ... 4.00).
+    rates : tuple of float
+        Shear rates of the flow curves; ``startup_rate`` is added if missing.
+    startup_rate : float
+        Rate of the startup curves of Fig. 2 (the paper: 1e-3).
+    orientation : str
+        Vertex cell-shape-tensor normalisation compared with the continuum orientation
+        (``"paper"``: ``(1/nu_c) sum l t t``, as written; see ``docs/vertex.md``).
+    vary_time_scale : bool
+        Fit ``tau0`` too (default: fixed at 1).
+    error_floor : float
+        Smallest data error, as a fraction of each curve's largest value.
+    """
+
+    cells: int = 4096
+    seeds: int = 3
+    strain: float = 10.0
+    n: int = 201
+    p0s: tuple = tuple(np.round(np.arange(3.5, 4.0001, 0.05), 2).tolist())
+    rates: tuple = (1e-4, 3e-4, 1e-3, 3e-3, 1e-2, 3e-2, 1e-1)
+    startup_rate: float = 1e-3
+    orientation: str = "paper"
+    vary_time_scale: bool = False
+    error_floor: float = 0.02
+    extra: dict = field(default_factory=dict)
+
+    @classmethod
+    def quick(cls, **changes) -> PaperSettings:
+        """Small tilings, fewer p0 and rates, 2 seeds: <= 20 minutes on 2 cores."""
+        base = cls(cells=64, seeds=2, strain=6.0, n=61,
+                   p0s=(3.5, 3.6, 3.7, 3.8, 3.9, 4.0), rates=(1e-3, 1e-2, 1e-1))
+        return replace(base, **changes)
+
+    def __post_init__(self) -> None:
+        if int(self.cells) != self.cells or self.cells < 16:
+            raise ValueError(f"cells = {self.cells!r} must be an integer >= 16")
+        if int(self.seeds) != self.seeds or self.seeds < 1:
+            raise ValueError(f"seeds = {self.seeds!r} must be an integer >= 1")
+        if not (np.isfinite(self.strain) and self.strain > 0):
+            raise ValueError(f"strain = {self.strain!r} must be > 0")
+        if int(self.n) != self.n or self.n < 20:
+            raise ValueError(f"n = {self.n!r} must be an integer >= 20")
+        if len(self.p0s) < 2 or any(not 0 < p < 10 for p in self.p0s):
+            raise ValueError(f"p0s = {self.p0s!r}: give at least 2 values in (0, 10)")
+        if not self.rates or any(not r > 0 for r in self.rates) or not self.startup_rate > 0:
+            raise ValueError("rates and startup_rate must be > 0")
+        if not 0 <= self.error_floor < 1:
+            raise ValueError(f"error_floor = {self.error_floor!r} must be in [0, 1)")
+
+    @property
+    def all_rates(self) -> list[float]:
+        """The flow-curve rates with the startup rate, sorted."""
+        return sorted({float(r) for r in (*self.rates, self.startup_rate)})
+
+    def sweep(self):
+        """The :class:`rheoframe.sweep.Sweep` of the vertex runs."""
+        from rheoframe.sweep import Sweep
+
+        return Sweep("VertexModel",
+                     grid={"p0": [float(p) for p in self.p0s],
+                           "seed": list(range(int(self.seeds))),
+                           "protocol.rate": self.all_rates},
+                     protocol={"name": "Startup", "rate": self.startup_rate,
+                               "strain": float(self.strain), "n": int(self.n)},
+                     settings={"n_cells": int(self.cells), **self.extra})
+
+
+# --- analysis of the vertex runs --------------------------------------------------------
+
+def steady_mean(series: np.ndarray) -> tuple[float, float, int]:
+    """Mean of the steady part of a time series, its standard error and where it starts.
+
+    The transient is removed by automated equilibration detection (Chodera 2016,
+    ``pymbar.timeseries.detect_equilibration``, which maximises the number of effectively
+    uncorrelated samples; candidate starts every ``n // 100`` samples; at most the first
+    half is discarded).  The error is the larger of ``std / sqrt(N_eff)`` (pymbar's
+    statistical inefficiency, which runs low on short series) and the standard error of 5
+    block means of the rest.
+    """
+    import contextlib
+    import io
+    import warnings
+
+    x = np.asarray(series, dtype=float)
+    if np.ptp(x) == 0:
+        return float(x[0]), 0.0, 0
+    with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
+        warnings.simplefilter("ignore")     # pymbar's import banner and timescale caveat
+        from pymbar import timeseries
+
+        t0, g, _ = timeseries.detect_equilibration(x, nskip=max(1, x.size // 100))
+    t0 = int(min(t0, x.size // 2))
+    tail = x[t0:]
+    n_eff = max(tail.size / max(float(g), 1.0), 1.0)
+    err = tail.std(ddof=1) / np.sqrt(n_eff)
+    if tail.size >= 10:
+        blocks = np.array([b.mean() for b in np.array_split(tail, 5)])
+        err = max(err, blocks.std(ddof=1) / np.sqrt(5))
+    return float(tail.mean()), float(err), t0
+
+
+def _orientation_column(cols: dict, name: str) -> np.ndarray:
+    key = f"orientation_{name}_xy"
+    if key in cols:
+        return cols[key]
+    if name == "paper" and "orientation_xy" in cols:
+        return cols["orientation_xy"]
+    raise ValueError(f"the vertex results have no orientation normalisation {name!r} "
+                     f"(columns: {sorted(c for c in cols if c.startswith('orientation'))})")
+
+
+def collect(store, settings: PaperSettings) -> dict:
+    """Seed-averaged vertex data from the store.
+
+    Returns ``{"startup": {p0: {"strain": x, col: (mean, sem)}}, "flow": {p0: {"rate": r,
+    col: (mean, err)}}, "rest": {p0: (mean perimeter at rest, sem)}, "g0": {p0: ...}}``.
+    """
+    runs: dict[tuple, list[dict]] = {}
+    for point, result in store.results():
+        cols = result_columns(result)
+        row = {"strain": cols["strain"], "shear_stress": cols["shear_stress"],
+               "perimeter": cols["perimeter"],
+               "orientation_xy": _orientation_column(cols, settings.orientation)}
+        key = (round(float(point["p0"]), 6), float(point["protocol.rate"]))
+        runs.setdefault(key, []).append(row)
+    names = ("shear_stress", "perimeter", "orientation_xy")
+    out: dict = {"startup": {}, "flow": {}, "rest": {}, "g0": {}}
+    for (p0, rate), rows in sorted(runs.items()):
+        k = len(rows)
+        if rate == settings.startup_rate:
+            cur = {"strain": rows[0]["strain"]}
+            for c in names:
+                stack = np.stack([r[c] for r in rows])
+                sem = stack.std(axis=0, ddof=1) / np.sqrt(k) if k > 1 else np.zeros(
+                    stack.shape[1])
+                cur[c] = (stack.mean(axis=0), sem)
+            out["startup"][p0] = cur
+            rest = np.array([r["perimeter"][0] for r in rows])
+            out["rest"][p0] = (float(rest.mean()), float(rest.std(ddof=1) / np.sqrt(k))
+                               if k > 1 else 0.0)
+            # initial modulus: slope of the stress over the first 2 % strain
+            x = rows[0]["strain"]
+            m = x <= max(0.02 * x[-1], x[min(3, x.size - 1)])
+            out["g0"][p0] = float(np.mean([np.polyfit(x[m], r["shear_stress"][m], 1)[0]
+                                           for r in rows]))
+        flow = out["flow"].setdefault(p0, {"rate": [], **{c: ([], []) for c in names}})
+        flow["rate"].append(rate)
+        for c in names:
+            means, errs = zip(*(steady_mean(r[c])[:2] for r in rows), strict=True)
+            means = np.array(means)
+            spread = means.std(ddof=1) / np.sqrt(k) if k > 1 else 0.0
+            within = np.sqrt(np.sum(np.square(errs))) / k
+            flow[c][0].append(float(means.mean()))
+            flow[c][1].append(float(max(spread, within)))
+    for flow in out["flow"].values():
+        order = np.argsort(flow["rate"])
+        flow["rate"] = np.asarray(flow["rate"])[order]
+        for c in names:
+            flow[c] = tuple(np.asarray(v)[order] for v in flow[c])
+    return out
+
+
+def rigidity_transition(data: dict) -> dict:
+    """The vertex model's zero-shear rigidity transition, two ways, independent of the fit.
+
+    - ``from_rest_shape``: fit ``p_rest = max(p0, p*)`` (the continuum model's rest state,
+      which the vertex rest states follow: a plateau on the solid side, ``p = p0`` on the
+      liquid side) to the rest-state shape index by least squares over ``p*``;
+    - ``from_modulus``: the zero of a straight line through the initial moduli
+      ``dSigma/dgamma`` of the solid-side runs (``G0 > 10 %`` of the largest).
+    """
+    p0 = np.array(sorted(data["rest"]))
+    rest = np.array([data["rest"][p][0] for p in p0])
+    grid = np.linspace(p0.min(), p0.max() + 0.2, 4001)
+    cost = [np.sum((rest - np.maximum(p0, g)) ** 2) for g in grid]
+    out = {"from_rest_shape": float(grid[int(np.argmin(cost))])}
+    g0 = np.array([data["g0"][p] for p in p0])
+    solid = g0 > 0.1 * g0.max()
+    if solid.sum() >= 2:
+        slope, icpt = np.polyfit(p0[solid], g0[solid], 1)
+        out["from_modulus"] = float(-icpt / slope) if slope < 0 else float("nan")
+    return out
+
+
+def datasets(data: dict, settings: PaperSettings) -> list[Dataset]:
+    """Startup and flow-curve :class:`Dataset` s at every ``p0`` (``p0`` fixed per set)."""
+    out = []
+    names = ("shear_stress", "orientation_xy", "perimeter")
+
+    def errors(cur, x):
+        errs = {}
+        for c in names:
+            floor = settings.error_floor * max(np.max(np.abs(cur[c][0])), 1e-12)
+            errs[c] = np.maximum(cur[c][1], floor)
+        return errs
+
+    for p0, cur in data["startup"].items():
+        x = cur["strain"]
+        out.append(Dataset("Startup", "strain", x, {c: cur[c][0] for c in names},
+                           errors(cur, x),
+                           {"rate": settings.startup_rate}, {"p0": p0},
+                           f"vertex startup p0={p0:g}", f"startup_p0={p0:.2f}"))
+    for p0, cur in data["flow"].items():
+        if len(cur["rate"]) < 2:
+            continue
+        out.append(Dataset("FlowCurve", "rate", cur["rate"], {c: cur[c][0] for c in names},
+                           errors(cur, cur["rate"]), {}, {"p0": p0},
+                           f"vertex flow curve p0={p0:g}", f"flow_p0={p0:.2f}"))
+    return out
+
+
+def fit_continuum(data: dict, settings: PaperSettings, starts: int = 3):
+    """The joint fit; returns ``(problem, result)``."""
+    vary = ["p0_star", "alpha", "beta", "tau_p", "C", "orientation_scale"]
+    if settings.vary_time_scale:
+        vary.append("tau0")
+    ds = datasets(data, settings)
+    lowest = {p0: cur["orientation_xy"][0][0] for p0, cur in data["flow"].items()}
+    scale0 = float(np.clip(np.median(list(lowest.values())) * PAPER_VALUES["beta"], 0.01, 5))
+    initial = {**PAPER_VALUES, "C": 1.0, "orientation_scale": scale0}
+    bounds = {"p0_star": (3.5, 4.2), "alpha": (1e-3, 10.0), "beta": (0.1, 50.0),
+              "tau_p": (1e-4, 10.0), "C": (1e-3, 100.0), "orientation_scale": (1e-3, 10.0),
+              "tau0": (1e-3, 1e3)}
+    problem = FitProblem("TissueModel", ds, vary, initial=initial,
+                         bounds={k: bounds[k] for k in vary},
+                         fixed={} if settings.vary_time_scale else {"tau0": 1.0})
+    return problem, fit(problem, starts=starts, seed=0, scale_covariance=True)
+
+
+# --- figures and table ------------------------------------------------------------------
+
+def _continuum_curves(problem, result, data, settings):
+    import rheoframe as rf
+
+    values = dict(zip(result.names, result.values, strict=True))
+    scale = values.get("orientation_scale", 1.0)
+    model_values = {k: v for k, v in {**problem.fixed, **values}.items()
+                    if k != "orientation_scale"}
+    startup, flow = {}, {}
+    rates = np.geomspace(min(settings.all_rates), max(settings.all_rates), 80)
+    for p0 in sorted(data["startup"]):
+        m = rf.models.TissueModel(p0=p0, **model_values)
+        c = result_columns(rf.protocols.Startup(rate=settings.startup_rate,
+                                                strain=settings.strain, n=301).run(m))
+        startup[p0] = {"strain": c["strain"], "shear_stress": c["shear_stress"],
+                       "orientation_xy": scale * c["orientation_xy"],
+                       "perimeter": c["perimeter"]}
+        f = result_columns(rf.protocols.FlowCurve(rates).run(m))
+        flow[p0] = {"rate": rates, "shear_stress": f["shear_stress"],
+                    "orientation_xy": scale * f["orientation_xy"], "perimeter": f["perimeter"]}
+    return startup, flow
+
+
+def plot_side_by_side(data: dict, startup: dict, flow: dict, settings: PaperSettings,
+                      out: Path) -> list[Path]:
+    """Fig. 2 and Fig. 3 as the paper lays them out: vertex (left), fitted continuum
+    (right); rows shear stress, orientation ``sigma_xy``, perimeter; colour by ``p0``."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    rows = [("shear_stress", r"shear stress $\Sigma$"),
+            ("orientation_xy", r"orientation $\sigma_{xy}$"), ("perimeter", r"perimeter $p$")]
+    paths = []
+    for name, vertex, continuum, x, title in [
+            ("fig2_startup.png", data["startup"], startup, "strain",
+             f"startup at rate {settings.startup_rate:g}"),
+            ("fig3_flow_curves.png", data["flow"], flow, "rate", "steady state")]:
+        fig, axes = plt.subplots(3, 2, figsize=(8.0, 8.4), sharex=True, sharey="row")
+        for p0 in sorted(vertex):
+            colour = p0_colour(p0)
+            v = vertex[p0]
+            for i, (col, _label) in enumerate(rows):
+                mean, err = v[col]
+                xs = v[x]
+                if x == "rate":
+                    axes[i, 0].errorbar(xs, mean, yerr=err, fmt="o-", ms=3, lw=1,
+                                        color=colour, label=f"{p0:.2f}")
+                else:
+                    axes[i, 0].plot(xs, mean, color=colour, lw=1.1, label=f"{p0:.2f}")
+                    axes[i, 0].fill_between(xs, mean - err, mean + err, color=colour,
+                                            alpha=0.15, lw=0)
+                axes[i, 1].plot(continuum[p0][x], continuum[p0][col], color=colour, lw=1.3)
+        for i, (_col, label) in enumerate(rows):
+            axes[i, 0].set_ylabel(label)
+        for j in (0, 1):
+            axes[-1, j].set_xlabel(r"strain $\gamma$" if x == "strain" else r"rate $\dot\gamma$")
+            if x == "rate":
+                axes[-1, j].set_xscale("log")
+        axes[0, 0].set_title(f"vertex model (N = {settings.cells}, {settings.seeds} seeds)",
+                             fontsize=9)
+        axes[0, 1].set_title("fitted constitutive model", fontsize=9)
+        axes[0, 0].legend(title="p0", fontsize=6, title_fontsize=7, ncol=2, frameon=False)
+        fig.suptitle(f"{title}: vertex (left) and fitted continuum (right)", fontsize=10)
+        fig.tight_layout()
+        path = out / name
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
+def table(result, rigidity: dict, settings: PaperSettings) -> str:
+    """Markdown table: fitted parameters against the paper's, and the rigidity transition."""
+    values = dict(zip(result.names, zip(result.values, result.errors, strict=True),
+                      strict=True))
+    lines = ["| parameter | fitted | paper |", "|---|---|---|"]
+    for name in ("p0_star", "alpha", "beta", "tau_p", "C", "orientation_scale", "tau0"):
+        paper = PAPER_VALUES.get(name, {"C": "1 (units)", "tau0": "1 (units)",
+                                        "orientation_scale": "-"}.get(name))
+        if name in values:
+            v, e = values[name]
+            lines.append(f"| {name} | {v:.4g} +/- {e:.2g} | {paper} |")
+        else:
+            lines.append(f"| {name} | 1 (fixed) | {paper} |")
+    if "tau0" in values:
+        tp, t0 = values["tau_p"][0], values["tau0"][0]
+        lines.append(f"| tau_p / tau0 | {tp / t0:.4g} | 0.1 |")
+    lines += ["", "Vertex model's own zero-shear rigidity transition (independent of the fit):",
+              "", "| estimate | p0* |", "|---|---|"]
+    for k, v in rigidity.items():
+        lines.append(f"| {k.replace('_', ' ')} | {v:.4g} |")
+    lines += ["", f"Fit: reduced chi2 = {result.reduced_chi2:.3g} over {result.n_points} "
+              f"points (dof {result.dof}); errors scaled by sqrt(reduced chi2) (the continuum "
+              f"model is approximate). Settings: N_c = {settings.cells}, {settings.seeds} "
+              f"seeds, strain {settings.strain:g}, p0 = {list(settings.p0s)}, rates = "
+              f"{settings.all_rates}, orientation normalisation {settings.orientation!r}."]
+    return "\n".join(lines) + "\n"
+
+
+def run_paper(settings: PaperSettings, out: str | Path, *, workers: int | None = None,
+              scheduler: str | None = None, progress: bool = True) -> dict:
+    """Run the whole loop (resumable: the store under ``out/store`` keeps finished runs).
+
+    Returns a summary dict (also written to ``out/paper.json``).
+    """
+    from rheoframe.sweep import open as open_store
+
+    from .output import write_outputs
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    clock = time.perf_counter()
+    sweep = settings.sweep()
+    store_dir = out / "store"
+    sweep.run(store_dir, workers=workers, scheduler=scheduler, progress=progress)
+    t_sweep = time.perf_counter() - clock
+    store = open_store(store_dir)
+    status = store.status()
+    if status["done"] < status["total"]:
+        raise RuntimeError(f"{status['failed']} of {status['total']} vertex runs failed "
+                           f"(see rheoframe sweep status {store_dir}); rerun to retry")
+    data = collect(store, settings)
+    rigidity = rigidity_transition(data)
+    problem, result = fit_continuum(data, settings)
+    write_outputs(problem, result, out / "fits")
+    result.save(out / "parameters.json")
+    (out / "report.txt").write_text(result.report())
+    (out / "table.md").write_text(table(result, rigidity, settings))
+    startup, flow = _continuum_curves(problem, result, data, settings)
+    plot_side_by_side(data, startup, flow, settings, out)
+    summary = {"settings": {k: (list(v) if isinstance(v, tuple) else v)
+                            for k, v in asdict(settings).items()},
+               "rigidity_transition": rigidity, "sweep_wall_s": t_sweep,
+               "total_wall_s": time.perf_counter() - clock, "store": status}
+    (out / "paper.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
+    return summary
+
+
+# --- command line -------------------------------------------------------------------------
+
+def _floats(text: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated numbers, got {text!r}") from None
+    if not values:
+        raise argparse.ArgumentTypeError("give at least one number")
+    return values
+
+
+def _run(args: argparse.Namespace) -> int:
+    if args.workers is not None and args.scheduler is not None:
+        raise SystemExit("rheoframe paper: give --workers or --scheduler, not both")
+    changes = {k: getattr(args, k) for k in ("cells", "seeds", "strain", "n", "orientation",
+                                             "startup_rate")
+               if getattr(args, k) is not None}
+    if args.p0 is not None:
+        changes["p0s"] = args.p0
+    if args.rates is not None:
+        changes["rates"] = args.rates
+    if args.vary_time_scale:
+        changes["vary_time_scale"] = True
+    settings = PaperSettings.quick(**changes) if args.quick else PaperSettings(**changes)
+    summary = run_paper(settings, args.out, workers=args.workers, scheduler=args.scheduler,
+                        progress=not args.no_progress)
+    print(Path(args.out, "table.md").read_text(), end="")
+    print(f"vertex sweep {summary['sweep_wall_s']:.0f} s, total "
+          f"{summary['total_wall_s']:.0f} s; wrote {Path(args.out) / 'parameters.json'}")
+    return 0
+
+
+def add_subparser(subparsers) -> argparse.ArgumentParser:
+    """Register ``paper`` on the ``rheoframe`` command's subparsers."""
+    p = subparsers.add_parser("paper", help="vertex sweeps + continuum fit: the paper's "
+                              "Figs. 2 and 3 side by side", description=__doc__,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--quick", action="store_true",
+                   help="small run for 2 cores (<= 20 min): 64 cells, 2 seeds, strain 6, "
+                        "p0 = 3.5..4.0 step 0.1, rates 1e-3, 1e-2, 1e-1")
+    p.add_argument("--cells", type=int, help="cells per tiling (paper: 4096)")
+    p.add_argument("--seeds", type=int, help="tilings per point (paper run: 3)")
+    p.add_argument("--strain", type=float, help="strain of each run (paper: 10)")
+    p.add_argument("--n", type=int, help="outputs per run")
+    p.add_argument("--p0", type=_floats, help="comma-separated p0 values")
+    p.add_argument("--rates", type=_floats, help="comma-separated flow-curve rates")
+    p.add_argument("--startup-rate", type=float, help="rate of the startup curves (1e-3)")
+    p.add_argument("--orientation", help="vertex orientation normalisation (default: paper)")
+    p.add_argument("--vary-time-scale", action="store_true", help="fit tau0 too")
+    p.add_argument("--workers", type=int, help="local Dask workers (default: cores)")
+    p.add_argument("--scheduler", help="Dask scheduler address tcp://HOST:PORT")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.add_argument("--out", required=True, help="output directory (holds the store)")
+    p.set_defaults(func=_run)
+    return p

@@ -1,0 +1,139 @@
+"""rheoframe paper: steady windows, the rigidity transition, the vertex -> continuum fit."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import rheoframe as rf
+from rheoframe.fit import result_columns
+from rheoframe.fit.paper import (
+    PAPER_VALUES,
+    PaperSettings,
+    fit_continuum,
+    p0_colour,
+    rigidity_transition,
+    steady_mean,
+    table,
+)
+
+
+def _ar1(rng, n, phi, sigma):
+    x = np.empty(n)
+    x[0] = rng.normal() * sigma / np.sqrt(1 - phi**2)
+    for i in range(1, n):
+        x[i] = phi * x[i - 1] + sigma * rng.normal()
+    return x
+
+
+def test_steady_mean_removes_transient_and_reports_honest_errors():
+    """Overshoot transient (0.5 e^{-t/15}) + AR(1) noise (integrated autocorrelation
+    ~9 samples): the transient is cut (a mean over everything would be biased by ~8 errors)
+    and over 60 seeds the mean squared deviation matches the mean squared reported error."""
+    dev, err2, starts = [], [], []
+    for seed in range(60):
+        rng = np.random.default_rng(seed)
+        t = np.arange(300)
+        series = 0.3 + 0.5 * np.exp(-t / 15.0) + _ar1(rng, 300, 0.8, 0.01)
+        mean, err, t0 = steady_mean(series)
+        dev.append(mean - 0.3)
+        err2.append(err**2)
+        starts.append(t0)
+    ratio = np.mean(np.square(dev)) / np.mean(err2)
+    assert 0.6 < ratio < 1.6, ratio
+    assert abs(np.mean(dev)) < 0.5 * np.sqrt(np.mean(err2))     # no leftover transient bias
+    assert min(starts) > 30                        # 0.5 e^{-t/15} > 0.01 until t ~ 59
+
+
+def test_rigidity_transition_two_ways():
+    """Rest shape index max(p0, p*) + noise and a modulus G0 = 0.9 (p* - p0): both estimates
+    give p*."""
+    rng = np.random.default_rng(0)
+    p0s = np.round(np.arange(3.5, 4.01, 0.05), 2)
+    data = {"rest": {p: (max(p, 3.86) + 0.002 * rng.normal(), 0.002) for p in p0s},
+            "g0": {p: max(0.9 * (3.86 - p), 0.0) + 0.002 * rng.normal() for p in p0s}}
+    est = rigidity_transition(data)
+    assert abs(est["from_rest_shape"] - 3.86) < 0.01
+    assert abs(est["from_modulus"] - 3.86) < 0.01
+
+
+def test_paper_colours_and_settings():
+    assert [p0_colour(p) for p in (3.5, 3.55, 3.6, 3.85, 4.0)] == [
+        "black", "red", "green", "purple", "orange"]
+    quick = PaperSettings.quick()
+    assert quick.cells == 64 and quick.seeds == 2 and 1e-3 in quick.all_rates
+    full = PaperSettings()
+    assert full.cells == 4096 and len(full.p0s) == 11 and full.strain == 10.0
+    with pytest.raises(ValueError, match="cells"):
+        PaperSettings(cells=4)
+    with pytest.raises(ValueError, match="p0s"):
+        PaperSettings(p0s=(3.7,))
+
+
+def _synthetic_vertex(true: dict, scale: float, settings: PaperSettings, seed: int = 0):
+    """'Vertex' data made by the continuum model itself, with a known orientation scale and
+    2 % noise: the loop must give the parameters back."""
+    rng = np.random.default_rng(seed)
+    names = ("shear_stress", "orientation_xy", "perimeter")
+    data = {"startup": {}, "flow": {}, "rest": {}, "g0": {}}
+    for p0 in settings.p0s:
+        m = rf.models.TissueModel(p0=p0, **true)
+        c = result_columns(rf.protocols.Startup(rate=settings.startup_rate,
+                                                strain=settings.strain, n=settings.n).run(m))
+        c["orientation_xy"] = scale * c["orientation_xy"]
+        cur = {"strain": c["strain"]}
+        for k in names:
+            err = 0.01 * np.max(np.abs(c[k])) * np.ones_like(c[k])
+            cur[k] = (c[k] + err * rng.normal(size=err.size), err)
+        data["startup"][p0] = cur
+        rates = np.array(settings.all_rates)
+        f = result_columns(rf.protocols.FlowCurve(rates).run(m))
+        f["orientation_xy"] = scale * f["orientation_xy"]
+        flow = {"rate": rates}
+        for k in names:
+            err = 0.01 * np.abs(f[k])
+            flow[k] = (f[k] + err * rng.normal(size=err.size), err)
+        data["flow"][p0] = flow
+        data["rest"][p0] = (cur["perimeter"][0][0], 0.0)
+        data["g0"][p0] = 0.0
+    return data
+
+
+def test_vertex_to_continuum_fit_closes_the_loop():
+    """From continuum-generated 'vertex' data with C = 0.7 and orientation scale 0.2, the
+    joint fit (p0*, alpha, beta, tau_p, C, orientation_scale; tau0 fixed) recovers them."""
+    settings = PaperSettings.quick(strain=6.0, n=41, p0s=(3.6, 3.8, 4.0),
+                                   rates=(1e-3, 1e-2, 1e-1), error_floor=0.0)
+    true = {"p0_star": 3.84, "alpha": 0.4, "beta": 2.2, "tau_p": 0.08, "C": 0.7}
+    data = _synthetic_vertex(true, 0.2, settings)
+    problem, result = fit_continuum(data, settings, starts=1)
+    assert len(problem.datasets) == 6
+    assert problem.fixed == {"tau0": 1.0}
+    for name, value in {**true, "orientation_scale": 0.2}.items():
+        v, e = result[name]
+        assert abs(v - value) < 4 * e + 1e-3 * value, (name, v, value, e)
+    text = table(result, {"from_rest_shape": 3.84}, settings)
+    assert "| p0_star |" in text and "| tau0 | 1 (fixed) |" in text
+    assert str(PAPER_VALUES["alpha"]) in text
+
+
+def test_paper_end_to_end_tiny(tmp_path):
+    """The whole loop through the sweep engine at toy size; rerunning recomputes nothing."""
+    pytest.importorskip("rheoframe.sweep")
+    from rheoframe.cli import main
+
+    out = tmp_path / "paper"
+    argv = ["paper", "--quick", "--cells", "16", "--seeds", "2", "--strain", "2", "--n", "21",
+            "--p0", "3.6,3.95", "--rates", "0.03,0.1", "--startup-rate", "0.1",
+            "--workers", "1", "--no-progress", "--out", str(out)]
+    assert main(argv) == 0
+    result = json.loads((out / "parameters.json").read_text())
+    assert set(result) == {"parameters", "correlation", "reduced_chi2", "dof", "n_points"}
+    assert {"p0_star", "alpha", "beta", "tau_p", "C", "orientation_scale"} <= set(
+        result["parameters"])
+    for name in ("fig2_startup.png", "fig3_flow_curves.png", "table.md", "report.txt"):
+        assert (out / name).stat().st_size > 0
+    summary = json.loads((out / "paper.json").read_text())
+    assert summary["store"]["done"] == summary["store"]["total"] == 2 * 2 * 2
