@@ -74,7 +74,7 @@ def test_paper_colours_and_settings():
 
 def _synthetic_vertex(true: dict, scale: float, settings: PaperSettings, seed: int = 0):
     """'Vertex' data made by the continuum model itself, with a known orientation scale and
-    2 % noise: the loop must give the parameters back."""
+    noise of 1 % of each observable's range: the loop must give the parameters back."""
     rng = np.random.default_rng(seed)
     names = ("shear_stress", "orientation_xy", "perimeter")
     data = {"startup": {}, "flow": {}, "rest": {}, "g0": {}}
@@ -85,7 +85,7 @@ def _synthetic_vertex(true: dict, scale: float, settings: PaperSettings, seed: i
         c["orientation_xy"] = scale * c["orientation_xy"]
         cur = {"strain": c["strain"]}
         for k in names:
-            err = 0.01 * np.max(np.abs(c[k])) * np.ones_like(c[k])
+            err = 0.01 * np.ptp(c[k]) * np.ones_like(c[k])
             cur[k] = (c[k] + err * rng.normal(size=err.size), err)
         data["startup"][p0] = cur
         rates = np.array(settings.all_rates)
@@ -93,30 +93,46 @@ def _synthetic_vertex(true: dict, scale: float, settings: PaperSettings, seed: i
         f["orientation_xy"] = scale * f["orientation_xy"]
         flow = {"rate": rates}
         for k in names:
-            err = 0.01 * np.abs(f[k])
+            err = 0.01 * np.ptp(f[k]) * np.ones_like(f[k])
             flow[k] = (f[k] + err * rng.normal(size=err.size), err)
         data["flow"][p0] = flow
-        data["rest"][p0] = (cur["perimeter"][0][0], 0.0)
+        data["rest"][p0] = (cur["perimeter"][0][0], cur["perimeter"][1][0])
         data["g0"][p0] = 0.0
     return data
 
 
-def test_vertex_to_continuum_fit_closes_the_loop():
+@pytest.mark.parametrize("joint", [False, pytest.param(True, marks=pytest.mark.slow)])
+def test_vertex_to_continuum_fit_closes_the_loop(joint):
     """From continuum-generated 'vertex' data with C = 0.7 and orientation scale 0.2, the
-    joint fit (p0*, alpha, beta, tau_p, C, orientation_scale; tau0 fixed) recovers them."""
+    fit recovers every parameter: p0* from the rest states then the rest jointly (the
+    paper's way), or all in one joint fit."""
     settings = PaperSettings.quick(strain=6.0, n=41, p0s=(3.6, 3.8, 4.0),
-                                   rates=(1e-3, 1e-2, 1e-1), error_floor=0.0)
+                                   rates=(1e-3, 1e-2, 1e-1), error_floor=0.0,
+                                   joint_p0_star=joint)
     true = {"p0_star": 3.84, "alpha": 0.4, "beta": 2.2, "tau_p": 0.08, "C": 0.7}
     data = _synthetic_vertex(true, 0.2, settings)
     problem, result = fit_continuum(data, settings, starts=1)
     assert len(problem.datasets) == 6
-    assert problem.fixed == {"tau0": 1.0}
+    assert problem.fixed == ({"tau0": 1.0} if joint else
+                             {"tau0": 1.0, "p0_star": pytest.approx(3.84, abs=0.02)})
+    assert result.names[0] == "p0_star"
     for name, value in {**true, "orientation_scale": 0.2}.items():
         v, e = result[name]
         assert abs(v - value) < 4 * e + 1e-3 * value, (name, v, value, e)
     text = table(result, {"from_rest_shape": 3.84}, settings)
     assert "| p0_star |" in text and "| tau0 | 1 (fixed) |" in text
     assert str(PAPER_VALUES["alpha"]) in text
+
+
+def test_rest_state_transition_error():
+    """Hockey-stick fit of the rest states: value, and the error sum_{p0 < p*} 1/e^2."""
+    from rheoframe.fit.paper import rest_state_transition
+
+    p0s = (3.5, 3.6, 3.7, 3.8, 3.9, 4.0)
+    data = {"rest": {p: (max(p, 3.86), 0.004) for p in p0s}}
+    est = rest_state_transition(data, error_floor=0.0)
+    assert est["value"] == pytest.approx(3.86, abs=1e-5)
+    assert est["error"] == pytest.approx(0.004 / np.sqrt(4), rel=1e-6)
 
 
 def test_paper_end_to_end_tiny(tmp_path):

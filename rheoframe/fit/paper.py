@@ -6,11 +6,14 @@ fitted to them, side by side.
    ``p0``, seed and rate.  The startup at ``gd = 1e-3`` is Fig. 2 (left); the steady state
    of each run (after the transient found by pymbar's equilibration detection) gives the
    flow curves of Fig. 3 (left).
-2. **Joint fit** of :class:`~rheoframe.models.TissueModel` to all of it (seed-averaged
-   stress, orientation and perimeter; startup curves and flow curves at every ``p0``):
-   ``p0_star, alpha, beta, tau_p`` plus the unit mapping (:mod:`.mapping`): the stress
-   scale ``C`` and ``orientation_scale`` are fitted, the time scale ``tau0`` is fixed at 1
-   (vertex time unit ``zeta / kA``, the paper's choice) unless ``--vary-time-scale``.
+2. **Fit** of :class:`~rheoframe.models.TissueModel` to all of it, as the paper does:
+   ``p0_star`` from the zero-shear rest states (the continuum rest state
+   ``max(p0, p0*)`` fitted to the vertex rest shape index: the vertex model's rigidity
+   transition), then ``alpha, beta, tau_p`` and the unit mapping (:mod:`.mapping`: the
+   stress scale ``C``, ``orientation_scale``) jointly to the seed-averaged stress,
+   orientation and perimeter of every startup and flow curve.  The time scale ``tau0`` is
+   fixed at 1 (the vertex time unit ``zeta / kA``, the paper's choice) unless
+   ``--vary-time-scale``; ``--joint-p0-star`` varies ``p0_star`` in the joint fit too.
 3. **Outputs** in ``--out DIR``: ``parameters.json`` (the schema of ``rheoframe fit``),
    ``report.txt``, ``table.md`` (fitted against the paper's values and the vertex model's
    own rigidity transition), ``fig2_startup.png`` and ``fig3_flow_curves.png`` (vertex left,
@@ -34,6 +37,7 @@ from .problem import FitProblem
 from .solve import fit
 
 __all__ = ["PaperSettings", "PAPER_VALUES", "run_paper", "add_subparser", "p0_colour",
+           "rest_state_transition", "fit_continuum",
            "steady_mean", "rigidity_transition"]
 
 #: The paper's best-fit values (Appendix).
@@ -77,8 +81,12 @@ class PaperSettings:
         (``"paper"``: ``(1/nu_c) sum l t t``, as written; see ``docs/vertex.md``).
     vary_time_scale : bool
         Fit ``tau0`` too (default: fixed at 1).
+    joint_p0_star : bool
+        Vary ``p0_star`` in the joint fit of the sheared runs (default: take it from the
+        zero-shear rest states first, as the paper does; see :func:`fit_continuum`).
     error_floor : float
-        Smallest data error, as a fraction of each curve's largest value.
+        Smallest data error, as a fraction of the observable's range over all startup (or
+        all flow) curves; keeps points where two seeds agree by chance from dominating.
     """
 
     cells: int = 4096
@@ -90,6 +98,7 @@ class PaperSettings:
     startup_rate: float = 1e-3
     orientation: str = "paper"
     vary_time_scale: bool = False
+    joint_p0_star: bool = False
     error_floor: float = 0.02
     extra: dict = field(default_factory=dict)
 
@@ -229,20 +238,54 @@ def collect(store, settings: PaperSettings) -> dict:
     return out
 
 
-def rigidity_transition(data: dict) -> dict:
-    """The vertex model's zero-shear rigidity transition, two ways, independent of the fit.
+def rest_state_transition(data: dict, error_floor: float = 0.02) -> dict:
+    """``p0*`` from the zero-shear rest states: the continuum model's rest state
+    ``p = max(p0, p0*)`` fitted to the vertex rest-state shape index by weighted least
+    squares (errors: the seeds' standard error, floored at ``error_floor`` times the range
+    of the rest values, and at 1e-6).
 
-    - ``from_rest_shape``: fit ``p_rest = max(p0, p*)`` (the continuum model's rest state,
-      which the vertex rest states follow: a plateau on the solid side, ``p = p0`` on the
-      liquid side) to the rest-state shape index by least squares over ``p*``;
-    - ``from_modulus``: the zero of a straight line through the initial moduli
-      ``dSigma/dgamma`` of the solid-side runs (``G0 > 10 %`` of the largest).
+    ``d p / d p0* = 1`` where ``p0 < p0*``, else 0, so the standard error is
+    ``(sum_{p0 < p0*} 1 / e^2)^{-1/2}``, scaled by ``sqrt(chi2 / dof)`` when that exceeds 1.
+
+    Returns
+    -------
+    dict
+        ``value``, ``error``, ``chi2``, ``n_points``.
     """
+    from scipy.optimize import minimize_scalar
+
     p0 = np.array(sorted(data["rest"]))
     rest = np.array([data["rest"][p][0] for p in p0])
-    grid = np.linspace(p0.min(), p0.max() + 0.2, 4001)
-    cost = [np.sum((rest - np.maximum(p0, g)) ** 2) for g in grid]
-    out = {"from_rest_shape": float(grid[int(np.argmin(cost))])}
+    floor = max(error_floor * float(np.ptp(rest)), 1e-6)   # 1e-6: far below any simulation
+    err = np.maximum([data["rest"][p][1] for p in p0], floor)
+
+    def chi2(g: float) -> float:
+        return float(np.sum(((rest - np.maximum(p0, g)) / err) ** 2))
+
+    grid = np.linspace(p0.min() - 0.2, p0.max() + 0.2, 2001)
+    g0 = grid[int(np.argmin([chi2(g) for g in grid]))]
+    best = minimize_scalar(chi2, bounds=(g0 - 0.002, g0 + 0.002), method="bounded",
+                           options={"xatol": 1e-7})
+    value = float(best.x)
+    below = p0 < value
+    dof = max(p0.size - 1, 1)
+    scale = max(1.0, best.fun / dof)
+    error = float(np.sqrt(scale / np.sum(1.0 / err[below] ** 2))) if below.any() else np.inf
+    return {"value": value, "error": error, "chi2": float(best.fun), "n_points": int(p0.size)}
+
+
+def rigidity_transition(data: dict) -> dict:
+    """The vertex model's zero-shear rigidity transition, two ways.
+
+    - ``from_rest_shape``: :func:`rest_state_transition` (the vertex rest states follow the
+      continuum's ``max(p0, p0*)``: a plateau on the solid side, ``p = p0`` on the liquid
+      side);
+    - ``from_modulus``: the zero of a straight line through the initial moduli
+      ``dSigma/dgamma`` of the solid-side runs (``G0 > 10 %`` of the largest; at a finite
+      rate and strain step, so it runs high).
+    """
+    out = {"from_rest_shape": rest_state_transition(data)["value"]}
+    p0 = np.array(sorted(data["g0"]))
     g0 = np.array([data["g0"][p] for p in p0])
     solid = g0 > 0.1 * g0.max()
     if solid.sum() >= 2:
@@ -256,44 +299,90 @@ def datasets(data: dict, settings: PaperSettings) -> list[Dataset]:
     out = []
     names = ("shear_stress", "orientation_xy", "perimeter")
 
-    def errors(cur, x):
-        errs = {}
+    # the floor is a fraction of each observable's range over all curves of its kind
+    # (not of its size: the perimeter sits near 4 but varies by ~0.3)
+    ranges = {}
+    for kind in ("startup", "flow"):
         for c in names:
-            floor = settings.error_floor * max(np.max(np.abs(cur[c][0])), 1e-12)
-            errs[c] = np.maximum(cur[c][1], floor)
-        return errs
+            values = np.concatenate([cur[c][0] for cur in data[kind].values()])
+            ranges[kind, c] = max(float(np.ptp(values)), 1e-12)
+
+    def errors(cur, kind):
+        return {c: np.maximum(cur[c][1], settings.error_floor * ranges[kind, c])
+                for c in names}
 
     for p0, cur in data["startup"].items():
         x = cur["strain"]
         out.append(Dataset("Startup", "strain", x, {c: cur[c][0] for c in names},
-                           errors(cur, x),
+                           errors(cur, "startup"),
                            {"rate": settings.startup_rate}, {"p0": p0},
                            f"vertex startup p0={p0:g}", f"startup_p0={p0:.2f}"))
     for p0, cur in data["flow"].items():
         if len(cur["rate"]) < 2:
             continue
         out.append(Dataset("FlowCurve", "rate", cur["rate"], {c: cur[c][0] for c in names},
-                           errors(cur, cur["rate"]), {}, {"p0": p0},
+                           errors(cur, "flow"), {}, {"p0": p0},
                            f"vertex flow curve p0={p0:g}", f"flow_p0={p0:.2f}"))
     return out
 
 
 def fit_continuum(data: dict, settings: PaperSettings, starts: int = 3):
-    """The joint fit; returns ``(problem, result)``."""
-    vary = ["p0_star", "alpha", "beta", "tau_p", "C", "orientation_scale"]
+    """The fit of the continuum model to the vertex data; returns ``(problem, result)``.
+
+    By default in two stages, as the paper does ("we set the value of p0* in our continuum
+    model to that value found in our vertex model simulations"): ``p0*`` from the zero-shear
+    rest states (:func:`rest_state_transition`), then ``alpha, beta, tau_p, C`` and
+    ``orientation_scale`` jointly from every startup and flow curve with ``p0*`` fixed.  The
+    result lists ``p0_star`` with its stage-one error (uncorrelated with the rest: separate
+    data).  With ``settings.joint_p0_star`` all of them vary in one joint fit.
+    """
+    vary = ["alpha", "beta", "tau_p", "C", "orientation_scale"]
+    if settings.joint_p0_star:
+        vary.insert(0, "p0_star")
     if settings.vary_time_scale:
         vary.append("tau0")
     ds = datasets(data, settings)
-    lowest = {p0: cur["orientation_xy"][0][0] for p0, cur in data["flow"].items()}
-    scale0 = float(np.clip(np.median(list(lowest.values())) * PAPER_VALUES["beta"], 0.01, 5))
+    lowest = [cur["orientation_xy"][0][0] for cur in data["flow"].values()]
+    scale0 = float(np.clip(np.median(lowest) * PAPER_VALUES["beta"], 0.01, 5))
     initial = {**PAPER_VALUES, "C": 1.0, "orientation_scale": scale0}
     bounds = {"p0_star": (3.5, 4.2), "alpha": (1e-3, 10.0), "beta": (0.1, 50.0),
               "tau_p": (1e-4, 10.0), "C": (1e-3, 100.0), "orientation_scale": (1e-3, 10.0),
               "tau0": (1e-3, 1e3)}
-    problem = FitProblem("TissueModel", ds, vary, initial=initial,
-                         bounds={k: bounds[k] for k in vary},
-                         fixed={} if settings.vary_time_scale else {"tau0": 1.0})
-    return problem, fit(problem, starts=starts, seed=0, scale_covariance=True)
+    fixed = {} if settings.vary_time_scale else {"tau0": 1.0}
+    stage1 = None
+    if not settings.joint_p0_star:
+        stage1 = rest_state_transition(data, settings.error_floor)
+        fixed["p0_star"] = stage1["value"]
+    problem = FitProblem("TissueModel", ds, vary, initial={k: initial[k] for k in vary
+                                                           if k in initial},
+                         bounds={k: bounds[k] for k in vary}, fixed=fixed)
+    result = fit(problem, starts=starts, seed=0, scale_covariance=True)
+    if stage1 is not None:
+        result = _with_stage_one(result, stage1)
+    return problem, result
+
+
+def _with_stage_one(result, stage1: dict):
+    """``result`` with ``p0_star`` from the rest-state fit prepended (zero covariance with
+    the others, its points and chi2 added)."""
+    from dataclasses import replace as dc_replace
+
+    k = len(result.names) + 1
+    cov = np.zeros((k, k))
+    cov[0, 0] = stage1["error"] ** 2
+    cov[1:, 1:] = result.covariance
+    corr = np.zeros((k, k))
+    corr[0, 0] = 1.0
+    corr[1:, 1:] = result.correlation
+    return dc_replace(
+        result, names=["p0_star", *result.names],
+        values=np.concatenate([[stage1["value"]], result.values]),
+        errors=np.concatenate([[stage1["error"]], result.errors]), covariance=cov,
+        correlation=corr, chi2=result.chi2 + stage1["chi2"],
+        dof=result.dof + stage1["n_points"] - 1,
+        n_points=result.n_points + stage1["n_points"],
+        fixed=[{"label": f["label"], "values": {n: v for n, v in f["values"].items()
+                                                if n != "p0_star"}} for f in result.fixed])
 
 
 # --- figures and table ------------------------------------------------------------------
@@ -386,11 +475,14 @@ def table(result, rigidity: dict, settings: PaperSettings) -> str:
     if "tau0" in values:
         tp, t0 = values["tau_p"][0], values["tau0"][0]
         lines.append(f"| tau_p / tau0 | {tp / t0:.4g} | 0.1 |")
-    lines += ["", "Vertex model's own zero-shear rigidity transition (independent of the fit):",
+    lines += ["", "Vertex model's zero-shear rigidity transition, measured two ways:",
               "", "| estimate | p0* |", "|---|---|"]
     for k, v in rigidity.items():
         lines.append(f"| {k.replace('_', ' ')} | {v:.4g} |")
-    lines += ["", f"Fit: reduced chi2 = {result.reduced_chi2:.3g} over {result.n_points} "
+    how = ("varied with the sheared runs" if settings.joint_p0_star else
+           "from the zero-shear rest states (stage 1), then fixed")
+    lines += ["", f"p0_star: {how}.", "",
+              f"Fit: reduced chi2 = {result.reduced_chi2:.3g} over {result.n_points} "
               f"points (dof {result.dof}); errors scaled by sqrt(reduced chi2) (the continuum "
               f"model is approximate). Settings: N_c = {settings.cells}, {settings.seeds} "
               f"seeds, strain {settings.strain:g}, p0 = {list(settings.p0s)}, rates = "
@@ -462,6 +554,8 @@ def _run(args: argparse.Namespace) -> int:
         changes["rates"] = args.rates
     if args.vary_time_scale:
         changes["vary_time_scale"] = True
+    if args.joint_p0_star:
+        changes["joint_p0_star"] = True
     settings = PaperSettings.quick(**changes) if args.quick else PaperSettings(**changes)
     summary = run_paper(settings, args.out, workers=args.workers, scheduler=args.scheduler,
                         progress=not args.no_progress)
@@ -488,6 +582,8 @@ def add_subparser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--startup-rate", type=float, help="rate of the startup curves (1e-3)")
     p.add_argument("--orientation", help="vertex orientation normalisation (default: paper)")
     p.add_argument("--vary-time-scale", action="store_true", help="fit tau0 too")
+    p.add_argument("--joint-p0-star", action="store_true",
+                   help="vary p0_star with the sheared runs (default: from the rest states)")
     p.add_argument("--workers", type=int, help="local Dask workers (default: cores)")
     p.add_argument("--scheduler", help="Dask scheduler address tcp://HOST:PORT")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
