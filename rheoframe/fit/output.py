@@ -32,6 +32,12 @@ def dense_x(dataset: Dataset, n: int = 300) -> np.ndarray:
     return x
 
 
+def _theta(problem: FitProblem, result: FitResult) -> np.ndarray:
+    """The problem's varied parameters, by name, from a result (which may list more)."""
+    values = result.parameters
+    return np.array([values[n] for n in problem.vary])
+
+
 def _slug(label: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.=-]+", "_", label).strip("_") or "data"
 
@@ -55,7 +61,7 @@ def plot_dataset(problem: FitProblem, result: FitResult, index: int, path: str |
     import matplotlib.pyplot as plt
 
     d = problem.datasets[index]
-    theta = result.values
+    theta = _theta(problem, result)
     if curve is None:
         xs = dense_x(d)
         curve = {"x": xs, **problem.predict(theta, d, xs)}
@@ -109,14 +115,15 @@ def write_outputs(problem: FitProblem, result: FitResult, out: str | Path, *,
     details.write_text(json.dumps(result.details(), indent=2, default=float) + "\n")
     written["report"] = [report, details]
     written["csv"], written["figures"] = [], []
+    theta = _theta(problem, result)
     for i, (d, label) in enumerate(zip(problem.datasets, _labels(problem), strict=True)):
         xs = dense_x(d)
-        dense = problem.predict(result.values, d, xs)
+        dense = problem.predict(theta, d, xs)
         curve = {"x": xs, **dense}
         cols = {d.x_name: xs, **{n: dense[n] for n in d.observed}}
         path = out / f"{label}_fit.csv"
         _write_csv(path, cols)
-        at_data = problem.predict(result.values, d)
+        at_data = problem.predict(theta, d)
         rows = {d.x_name: d.x}
         for n in d.observed:
             rows[n] = d.observed[n]

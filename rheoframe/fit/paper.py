@@ -157,8 +157,10 @@ def steady_mean(series: np.ndarray) -> tuple[float, float, int]:
     """
     import contextlib
     import io
+    import logging
     import warnings
 
+    logging.getLogger("pymbar").setLevel(logging.ERROR)   # its caveat on short series
     x = np.asarray(series, dtype=float)
     if np.ptp(x) == 0:
         return float(x[0]), 0.0, 0
