@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pandas as pd
@@ -81,19 +82,23 @@ def test_cli_round_trip(tmp_path, capsys):
     assert "wrote" in capsys.readouterr().out
 
 
-def test_cli_spec_errors(tmp_path):
+def test_cli_spec_errors(tmp_path, capsys):
+    """Bad specs end in one line naming the file and the problem, exit status 2."""
     spec = tmp_path / "spec.toml"
-    spec.write_text('model = "TissueModel"\nvary = ["alpha"]\nfoo = 1\n[[data]]\n'
-                    'protocol = "FlowCurve"\nfile = "x.csv"\n')
-    with pytest.raises(ValueError, match=r"spec\.toml: unknown key\(s\) \['foo'\]"):
-        main(["fit", str(spec), "--out", str(tmp_path / "o")])
-    spec.write_text('model = "TissueModel"\nvary = ["alpha"]\n[[data]]\n'
-                    'protocol = "FlowCurve"\nfixed = { p0 = 3.7 }\nfile = "x.csv"\n')
-    with pytest.raises(FileNotFoundError, match="x.csv"):
-        main(["fit", str(spec), "--out", str(tmp_path / "o")])
-    spec.write_text('model = "TissueModel"\nvary = ["alpha"]\n[[data]]\nfile = "x.csv"\n')
-    with pytest.raises(ValueError, match=r"data\[0\] needs 'protocol'"):
-        main(["fit", str(spec), "--out", str(tmp_path / "o")])
+    cases = [
+        ('model = "TissueModel"\nvary = ["alpha"]\nfoo = 1\n[[data]]\n'
+         'protocol = "FlowCurve"\nfile = "x.csv"\n', r"spec\.toml: unknown key\(s\) \['foo'\]"),
+        ('model = "TissueModel"\nvary = ["alpha"]\n[[data]]\n'
+         'protocol = "FlowCurve"\nfixed = { p0 = 3.7 }\nfile = "x.csv"\n', r"x\.csv"),
+        ('model = "TissueModel"\nvary = ["alpha"]\n[[data]]\nfile = "x.csv"\n',
+         r"data\[0\] needs 'protocol'"),
+    ]
+    for text, message in cases:
+        spec.write_text(text)
+        assert main(["fit", str(spec), "--out", str(tmp_path / "o")]) == 2
+        err = capsys.readouterr().err
+        assert re.search(message, err), err
+        assert err.count("\n") == 1 and "rheoframe fit: error:" in err
 
 
 def test_posterior_agrees_with_linearised_errors(tmp_path):
