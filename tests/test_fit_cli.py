@@ -7,7 +7,6 @@ import re
 
 import numpy as np
 import pandas as pd
-import pytest
 
 import rheoframe as rf
 from rheoframe.cli import main

@@ -129,3 +129,41 @@ def test_frequency_sweep_fit_maxwell_saos():
     res = rff.fit(rff.FitProblem("Maxwell", [d], ["modulus", "relaxation_time"]))
     np.testing.assert_allclose(res.values, [G, lam], rtol=1e-4)
     assert res.reduced_chi2 < 1e-3      # exact data: chi2 ~ 0
+
+
+class _FakeStore:
+    """The part of a sweep store that from_store reads: ``results()`` in grid order."""
+
+    path = "fake_store"
+
+    def __init__(self, runs):
+        self.runs = runs
+
+    def results(self):
+        yield from self.runs
+
+
+def test_from_store_averages_over_seeds():
+    """Two p0 x three 'seeds' (continuum runs at slightly different alpha): one data set per
+    p0 with the seed mean, the standard error of the mean, and p0 fixed."""
+    runs = []
+    for p0 in (3.7, 3.9):
+        for seed, alpha in enumerate((0.34, 0.36, 0.38)):
+            r = rf.protocols.Startup(rate=1e-3, strain=3.0, n=31).run(
+                rf.models.TissueModel(p0=p0, alpha=alpha))
+            runs.append(({"p0": p0, "seed": seed}, r))
+    found = rff.from_store(_FakeStore(runs), ["shear_stress", "perimeter"])
+    assert [d.fixed for d in found] == [{"p0": 3.7}, {"p0": 3.9}]
+    assert [d.label for d in found] == ["Startup_p03.7", "Startup_p03.9"]
+    stack = np.stack([rff.result_columns(r)["perimeter"] for _, r in runs[:3]])
+    np.testing.assert_allclose(found[0].observed["perimeter"], stack.mean(axis=0))
+    sem = stack.std(axis=0, ddof=1) / np.sqrt(3)
+    np.testing.assert_allclose(found[0].errors["perimeter"][1:], sem[1:], rtol=1e-12)
+    assert found[0].settings == {"rate": 1e-3} and found[0].x_name == "strain"
+    only = rff.from_store(_FakeStore(runs), ["shear_stress"], select={"p0": 3.9},
+                          error_floor=0.05)
+    assert len(only) == 1 and only[0].fixed == {"p0": 3.9}
+    floor = 0.05 * np.ptp(only[0].observed["shear_stress"])
+    assert np.all(only[0].errors["shear_stress"] >= floor * (1 - 1e-12))
+    with pytest.raises(ValueError, match="no finished results match"):
+        rff.from_store(_FakeStore(runs), ["shear_stress"], select={"p0": 3.5})

@@ -206,8 +206,8 @@ def from_store(store, columns: Iterable[str], *, select: Mapping | None = None,
         across it (``std / sqrt(k)``, ``k >= 2``) is the data error.  With one value the
         data carry no errors.
     error_floor : float
-        Lower bound on every error, as a fraction of the column's largest absolute value
-        (``>= 0``; keeps a point where the seeds agree by chance from dominating the fit).
+        Lower bound on every error, as a fraction of the column's range (``>= 0``; keeps a
+        point where the seeds agree by chance from dominating the fit).
     protocol, settings
         As in :func:`from_result` (default: read from the results).
     fixed : list of str or dict
@@ -247,7 +247,7 @@ def from_store(store, columns: Iterable[str], *, select: Mapping | None = None,
         if len(results) >= 2:
             for c, v in stack.items():
                 err = v.std(axis=0, ddof=1) / np.sqrt(len(results))
-                floor = error_floor * np.max(np.abs(observed[c]))
+                floor = error_floor * np.ptp(observed[c])
                 errors[c] = np.maximum(err, max(floor, np.finfo(float).tiny))
         elif first.errors:
             errors = first.errors
