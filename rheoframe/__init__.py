@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import importlib
 
+from ._version import __version__ as __version__
 from .events import Crossing
 from .fields import Parameter, Scalar, SymmetricTensor
 from .flow import Flow, FlowHistory, ShearStress
@@ -21,8 +22,6 @@ from .material import Capabilities, Material, NotSupported, SteadyState
 from .model import ConstitutiveModel
 from .response import FlowCurveResponse, Response, Result, ResultFileError, load
 from .solvers import Event, Odeint, Rosenbrock, Scipy, Solver, SolverError
-
-__version__ = "0.1.0"
 
 _PLUGINS = ("models", "protocols")
 

@@ -7,7 +7,8 @@ rates).  The physical state maps onto the unknowns and back through the system's
 :class:`~rheoframe.layout.StateLayout` (:func:`layout_for`).
 
 Memo tables are explicit and bounded (:mod:`rheoframe.memo`): validated rest states by model
-(:data:`REST_STATES`) and layouts by compiled system (:data:`LAYOUTS`).
+(:data:`REST_STATES`), compiled systems by model object (:data:`SYSTEMS`) and layouts by
+compiled system (:data:`LAYOUTS`).
 """
 
 from __future__ import annotations
@@ -24,12 +25,16 @@ from .solvers import DEFAULT, SolverError
 from .unknowns import COMPONENTS as _COMPONENTS
 
 __all__ = ["integrate", "integrate_history", "initial_state", "system_for", "check_times",
-           "to_unknowns", "to_fields", "layout_for", "REST_STATES", "LAYOUTS"]
+           "to_unknowns", "to_fields", "layout_for", "REST_STATES", "LAYOUTS", "SYSTEMS"]
 
 #: Validated rest states by model (models are immutable and hash by class and values).
 REST_STATES = BoundedMemo("validated rest states", 256)
 #: State layouts by (model class, compiled system key).
 LAYOUTS = BoundedMemo("state layouts", 512)
+#: Compiled systems by model *instance* (and flow pattern, clock, pruned set): a run on the
+#: same model object skips the code fingerprint (about a millisecond); a new model object
+#: recomputes it, so code edited in a running session is picked up by new models.
+SYSTEMS = BoundedMemo("compiled systems per model object", 256)
 
 
 def check_times(times) -> np.ndarray:
@@ -86,7 +91,13 @@ def system_for(model, flow: Flow, state: dict, clock: str | None = None):
         f"{name}_{comp}" for name, spec in type(model)._field_specs.items()
         if spec.rank == 2 for comp, (i, j) in _COMPONENTS.items()
         if state[name][i, j] == 0.0)
-    return compiled_system(type(model), flow, clock, zero, waveform)
+    key = (id(model), flow.name, flow.shape, clock, zero, waveform)
+    held, system = SYSTEMS.get(key, lambda: (model, compiled_system(type(model), flow, clock,
+                                                                       zero, waveform)))
+    if held is not model:                 # another model that reused a dead one's id
+        held, system = model, compiled_system(type(model), flow, clock, zero, waveform)
+        SYSTEMS.put(key, (held, system))
+    return system
 
 
 def layout_for(model_cls: type | None, system) -> StateLayout:
@@ -110,9 +121,13 @@ def to_fields(model, system, Y: np.ndarray, parameters: dict, rate: float) -> di
 
 
 def integrate(model, flow: Flow, times, *, solver=None, initial=None, events=None,
-              stop_at_event: bool = False) -> Response:
-    """Integrate ``model`` under ``flow`` (see :meth:`ConstitutiveModel.respond`)."""
+              stop_at_event: bool = False, start: float = 0.0) -> Response:
+    """Integrate ``model`` under ``flow`` (see :meth:`ConstitutiveModel.respond`) from the
+    state ``initial`` at time ``start <= times[0]``."""
     times = check_times(times)
+    if not start <= times[0]:
+        raise ValueError(f"times must start at or after {start:g}, got {times[0]:g}")
+    grid = times if times[0] == start else np.concatenate([[start], times])
     solver = DEFAULT if solver is None else solver
     found = crossings(events, stop_at_event)
     state = initial_state(model, initial)
@@ -120,13 +135,16 @@ def integrate(model, flow: Flow, times, *, solver=None, initial=None, events=Non
     layout = layout_for(type(model), system)
     params = model.parameters
     c = parameter_vector(system, params, flow)
-    y0 = layout.pack(state, params, flow.rate, times[0])
-    clock = times * flow.rate if system.clock == "strain" else times
+    y0 = layout.pack(state, params, flow.rate, start)
+    clock = grid * flow.rate if system.clock == "strain" else grid
     targets = solver_events(found, system, layout, c, params, flow)
     try:
-        sol = solver.solve(system, y0, c, clock, targets or None)
+        sol = solver.solve(system, y0, c, clock, targets or None,
+                           jumps=flow.kinks(grid[0], grid[-1]))
     except SolverError as exc:
         raise SolverError(f"{model!r} under {flow.kind} at rate {flow.rate:g}: {exc}") from None
+    if grid is not times:                  # drop the start, which was not asked for
+        sol.y = sol.y[1:]
     stress = np.empty((times.size, 2, 2))
     system.stress_history(np.ascontiguousarray(sol.y), c, stress)
     info = {"solver": solver.describe(), "stats": sol.stats, "clock": system.clock,
@@ -155,7 +173,7 @@ def integrate_history(model, history: FlowHistory, times, *, solver=None,
         last = end >= times[-1]
         inside = times[(times >= start) & ((times < end) | last)]
         grid = np.unique(np.concatenate([[start], inside, [min(end, times[-1])]]))
-        r = integrate(model, flow, grid, solver=solver, initial=state)
+        r = integrate(model, flow, grid, solver=solver, initial=state, start=start)
         keep = np.isin(grid, inside)
         parts.append((r.stress[keep], {k: v[keep] for k, v in r.fields.items()}))
         stats.append(r.info["stats"])

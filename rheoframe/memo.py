@@ -44,6 +44,13 @@ class BoundedMemo:
             self._table.popitem(last=False)
         return value
 
+    def put(self, key: Hashable, value: Any) -> None:
+        """Remember ``value`` under ``key`` (replacing any entry)."""
+        self._table[key] = value
+        self._table.move_to_end(key)
+        if len(self._table) > self.maxsize:
+            self._table.popitem(last=False)
+
     def __len__(self) -> int:
         return len(self._table)
 

@@ -117,14 +117,31 @@ def test_unknown_respond_options_are_refused():
 
 # --- item 7: failures name the protocol, its parameters and where ---------------------------
 
-def test_high_frequency_failure_names_protocol_parameters_and_period():
-    # reported: blamed an "initial perimeter" the user never set
+class Picky(Maxwell):
+    """Refuses initial states with a sizeable orientation: the states an oscillation reaches
+    after its first period (as TissueModel refused the bad states of a failed integration,
+    blaming an "initial perimeter" the user never set)."""
+
+    def check_initial(self, state):
+        if abs(state["orientation"][0, 1]) > 1e-3:
+            raise ValueError("initial orientation_xy is too large")
+
+
+def test_a_rejected_intermediate_state_is_blamed_on_the_protocol_and_period():
     with pytest.raises(rf.SolverError) as info:
-        P.Oscillatory(amplitude=1.0, frequency=1e6).run(TissueModel(p0=3.7))
+        P.Oscillatory(amplitude=0.1, frequency=1.0).run(Picky())
     message = str(info.value)
-    assert message.startswith("Oscillatory(amplitude=1.0, frequency=1000000.0, ")
-    assert "TissueModel(" in message and "period " in message and "t = " in message
-    assert "state reached by integration" in message
+    assert message.startswith("Oscillatory(amplitude=0.1, frequency=1.0, cycles=3, ")
+    assert "on Picky(" in message and "period 1 (t = " in message
+    assert "the state reached by integration was rejected" in message
+
+
+def test_solver_failures_name_protocol_parameters_and_period():
+    with pytest.raises(rf.SolverError, match=r"^Oscillatory\(amplitude=1\.0, frequency=1\.0, "
+                                             r".* on TissueModel\(.*\), period 0 \(t = 0 to "
+                                             r"6\.28319\): .*max"):
+        P.Oscillatory(amplitude=1.0, frequency=1.0).run(TissueModel(p0=3.7),
+                                                        solver=rf.Rosenbrock(max_steps=5))
 
 
 def test_phase_failures_name_the_phase():

@@ -89,3 +89,17 @@ def test_many_models_do_not_grow_the_rest_state_table_without_bound():
     for k in range(REST_STATES.maxsize + 5):
         rf.models.Maxwell(modulus=1.0 + k).tangent_modulus(rf.Flow.simple_shear(1.0))
     assert len(REST_STATES) == REST_STATES.maxsize
+
+
+def test_compiled_systems_are_remembered_per_model_object():
+    from rheoframe.integrate import SYSTEMS
+
+    m = Maxwell(modulus=3.0)
+    flow = rf.Flow.simple_shear(1.0)
+    state = {"orientation": np.zeros((2, 2))}
+    first = system_for(m, flow, state)
+    assert system_for(m, flow, state) is first
+    key = (id(m), flow.name, flow.shape, "strain", frozenset({"orientation_xx",
+                                                              "orientation_xy",
+                                                              "orientation_yy"}), "constant")
+    assert key in SYSTEMS and SYSTEMS.maxsize == 256 and vars(m) == {"_values": m._values}

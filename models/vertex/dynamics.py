@@ -1,12 +1,30 @@
 """Overdamped vertex dynamics under simple shear with Lees-Edwards boundaries.
 
-``dx_n/dt = F_n / zeta + gd(t) y_n x_hat``, explicit Euler, with the paper's adaptive step
-``dt = dt_tilde l_min / F_max`` (capped at ``dt_max``) or a fixed step.  Every step evaluates
-the forces, runs a T1 pass when an edge is shorter than ``l_c`` (re-evaluating the forces if a
-T1 happened), checks that no cell has inverted, moves the vertices, advances the strain and
-re-wraps.  The rate is constant, or harmonic ``gd(t) = rate cos(frequency t)``, evaluated at
-the middle of each step for both the vertices and the box strain (so they stay consistent).
-The whole loop is compiled; it stops exactly at ``t_end``.
+``dx_n/dt = F_n / zeta + gd(t) y_n x_hat``.  Two schemes (``VertexParameters.scheme``):
+
+``"paper"``
+    Explicit Euler with the paper's step ``dt = dt_tilde l_min / F_max`` (capped at
+    ``dt_max``) or a fixed step ``dt``.  The rate is evaluated at the middle of each step for
+    both the vertices and the box strain (so they stay consistent).
+``"adaptive"`` (default)
+    Error-controlled explicit Euler with the embedded Heun-Euler error estimate: the local
+    error of a step is ``max_n |dt/2 (v_n(x + dt v) - v_n(x))|`` (the Euler-Heun difference),
+    kept below ``position_tol`` (length units), and the next step is ``dt 0.9 sqrt(tol / err)``
+    (the local error is second order; at most 2x larger, and not larger right after a rejected
+    step).  The velocity at the new positions is the next step's, so a step costs one force
+    evaluation, as the paper's does.  A step is also capped so that no edge shrinks
+    by more than ``move_fraction`` (default 1/2) of its length, to first order
+    (``dt <= move_fraction l / (-dl/dt)`` over the shrinking edges): an edge cannot pass
+    through zero length between two T1 checks, while vertices sliding along their edges or
+    edges growing do not limit the step.  The box strain advances exactly
+    (``rate / w [sin w t]`` for a harmonic rate); the vertices' affine motion is part of the
+    error estimate.  The step does not shrink with the single shortest edge of the tissue; it
+    is bounded by the stability of explicit Euler (``dt < 2 / lambda_max``, about 0.17 here).
+
+In both, every step starts with the forces and a T1 pass when an edge is shorter than ``l_c``
+(:func:`~rheoframe.models.vertex.t1.relax_topology` or ``resolve_t1``: T1s at step
+boundaries) and checks that no cell has inverted and that every force is finite.  The whole
+loop is compiled; it stops exactly at ``t_end``.
 """
 
 from __future__ import annotations
@@ -16,15 +34,19 @@ from numba import prange
 
 from ._jit import kernel
 from .energy import compute_forces
-from .geometry import wrap_positions
+from .geometry import min_image, wrap_positions
 from .system import System
-from .t1 import t1_pass
+from .t1 import relax_topology, resolve_t1
 
-__all__ = ["advance", "CellInversionError"]
+__all__ = ["advance", "CellInversionError", "NonFiniteStateError"]
 
 
 class CellInversionError(RuntimeError):
     """A cell area became non-positive: the step was too large for the configuration."""
+
+
+class NonFiniteStateError(FloatingPointError):
+    """Vertex positions or forces became NaN or infinite."""
 
 
 @kernel
@@ -34,62 +56,28 @@ def _move(pos, force, dt, inv_zeta, rate):
         pos[v, 1] += dt * force[v, 1] * inv_zeta
 
 
+_OK, _INVERTED, _NONFINITE = 0, 1, 2
+
+
 @kernel
 def _advance(
-    pos,
-    cell_vertices,
-    cell_sides,
-    vertex_neighbors,
-    vertex_cells,
-    lx,
-    ly,
-    strain,
-    time,
-    t_end,
-    rate,
-    frequency,
-    area0,
-    perimeter0,
-    k_area,
-    k_perimeter,
-    zeta,
-    l_c,
-    l_new,
-    dt_tilde,
-    dt_fixed,
-    dt_max,
-    max_steps,
-    stamp,
-    pass_id,
-    area,
-    perimeter,
-    force,
-    shortest,
-):
+    mesh, lx, ly, targets, rule, work, strain, time, t_end, rate, frequency, zeta, dt_tilde,
+    dt_fixed, dt_max, max_steps, pass_id,
+):  # fmt: skip
     steps = 0
     n_t1 = 0
     inv_zeta = 1.0 / zeta
+    pos = mesh.pos
     while time < t_end and steps < max_steps:
         offset = (strain * ly) % lx
-        lmin, fmax, amin = compute_forces(
-            pos, cell_vertices, cell_sides, vertex_neighbors, vertex_cells, lx, ly, offset,
-            area0, perimeter0, k_area, k_perimeter, area, perimeter, force, shortest,
-        )  # fmt: skip
-        if lmin < l_c:
-            pass_id += 1
-            done = t1_pass(
-                pos, cell_vertices, cell_sides, vertex_neighbors, vertex_cells, lx, ly, offset,
-                l_c, l_new, stamp, pass_id,
-            )  # fmt: skip
-            if done > 0:
-                n_t1 += done
-                lmin, fmax, amin = compute_forces(
-                    pos, cell_vertices, cell_sides, vertex_neighbors, vertex_cells, lx, ly,
-                    offset, area0, perimeter0, k_area, k_perimeter, area, perimeter, force,
-                    shortest,
-                )  # fmt: skip
+        lmin, fmax, amin, done, pass_id = relax_topology(
+            mesh, lx, ly, offset, targets, rule, work, pass_id
+        )
+        n_t1 += done
+        if not np.isfinite(fmax):
+            return strain, time, steps, n_t1, pass_id, _NONFINITE
         if amin <= 0.0:
-            return strain, time, steps, n_t1, pass_id, False
+            return strain, time, steps, n_t1, pass_id, _INVERTED
         if dt_fixed > 0.0:
             dt = dt_fixed
         elif fmax > 0.0:
@@ -100,12 +88,112 @@ def _advance(
         if last:
             dt = t_end - time
         gd = rate * np.cos(frequency * (time + 0.5 * dt)) if frequency > 0.0 else rate
-        _move(pos, force, dt, inv_zeta, gd)
+        _move(pos, work.force, dt, inv_zeta, gd)
         strain += gd * dt
         time = t_end if last else time + dt
         wrap_positions(pos, lx, ly, (strain * ly) % lx)
         steps += 1
-    return strain, time, steps, n_t1, pass_id, True
+    return strain, time, steps, n_t1, pass_id, _OK
+
+
+@kernel
+def _shrink_cap(mesh, lx, ly, offset, force, inv_zeta, gd, fraction):
+    """Largest step in which no edge loses more than ``fraction`` of its length, to first
+    order: ``min over shrinking edges of fraction l / (-dl/dt)``."""
+    pos = mesh.pos
+    neighbors = mesh.vertex_neighbors
+    cap = np.inf
+    for a in range(pos.shape[0]):
+        for k in range(3):
+            b = neighbors[a, k]
+            if b < a:
+                continue
+            ex, ey = min_image(pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1], lx, ly, offset)
+            l2 = ex * ex + ey * ey
+            # dl/dt l = e . (v_b - v_a), the affine part of v_b - v_a being gd e_y x_hat
+            rate = (
+                ex * ((force[b, 0] - force[a, 0]) * inv_zeta + gd * ey)
+                + ey * (force[b, 1] - force[a, 1]) * inv_zeta
+            )
+            if rate < 0.0:
+                cap = min(cap, -fraction * l2 / rate)
+    return cap
+
+
+@kernel
+def _advance_adaptive(
+    mesh, lx, ly, targets, rule, work, strain, time, t_end, rate, frequency, zeta, tol, dt,
+    move_fraction, max_steps, pass_id, x0, v0,
+):  # fmt: skip
+    steps = 0
+    n_t1 = 0
+    inv_zeta = 1.0 / zeta
+    pos = mesh.pos
+    force = work.force
+    nv = pos.shape[0]
+    lmin, fmax, amin = compute_forces(mesh, lx, ly, (strain * ly) % lx, targets, work)
+    rejected = False
+    while time < t_end and steps < max_steps:
+        offset = (strain * ly) % lx
+        lmin, fmax, amin, done, pass_id = resolve_t1(
+            mesh, lx, ly, offset, targets, rule, work, pass_id, lmin, fmax, amin
+        )
+        n_t1 += done
+        if not np.isfinite(fmax):
+            return strain, time, steps, n_t1, pass_id, dt, _NONFINITE
+        if amin <= 0.0:
+            return strain, time, steps, n_t1, pass_id, dt, _INVERTED
+        gd0 = rate * np.cos(frequency * time) if frequency > 0.0 else rate
+        for v in range(nv):
+            x0[v, 0] = pos[v, 0]
+            x0[v, 1] = pos[v, 1]
+            v0[v, 0] = force[v, 0] * inv_zeta + gd0 * pos[v, 1]
+            v0[v, 1] = force[v, 1] * inv_zeta
+        dt = min(dt, _shrink_cap(mesh, lx, ly, offset, force, inv_zeta, gd0, move_fraction))
+        while True:
+            last = time + dt >= t_end
+            h = t_end - time if last else dt
+            if frequency > 0.0:  # the box strain exactly; the vertices to the error estimate
+                gd1 = rate * np.cos(frequency * (time + h))
+                strain1 = strain + rate / frequency * (
+                    np.sin(frequency * (time + h)) - np.sin(frequency * time)
+                )
+            else:
+                gd1 = rate
+                strain1 = strain + rate * h
+            for v in range(nv):  # Euler step
+                pos[v, 0] = x0[v, 0] + h * v0[v, 0]
+                pos[v, 1] = x0[v, 1] + h * v0[v, 1]
+            offset1 = (strain1 * ly) % lx
+            # forces on the wrapped positions, exactly as a resumed or re-entered run sees them
+            wrap_positions(pos, lx, ly, offset1)
+            lmin, fmax, amin = compute_forces(mesh, lx, ly, offset1, targets, work)
+            err2 = 0.0
+            if np.isfinite(fmax) and amin > 0.0:
+                for v in range(nv):  # Heun - Euler: h/2 |v(x1) - v(x0)|, y1 unwrapped
+                    y1 = x0[v, 1] + h * v0[v, 1]
+                    ex = 0.5 * h * (force[v, 0] * inv_zeta + gd1 * y1 - v0[v, 0])
+                    ey = 0.5 * h * (force[v, 1] * inv_zeta - v0[v, 1])
+                    err2 = max(err2, ex * ex + ey * ey)
+                err = np.sqrt(err2)
+            else:
+                err = np.inf
+            if err <= tol:  # accept: the forces at the new positions are already known
+                if not last or h >= dt:
+                    grow = 2.0 if err == 0.0 else min(2.0, 0.9 * np.sqrt(tol / err))
+                    dt *= min(grow, 1.0) if rejected else grow  # no growth right after a retry
+                rejected = False
+                strain = strain1
+                time = t_end if last else time + h
+                steps += 1
+                break
+            work.counters[1] += 1  # a rejected step
+            rejected = True
+            for v in range(nv):
+                pos[v, 0] = x0[v, 0]
+                pos[v, 1] = x0[v, 1]
+            dt = h * (0.2 if not np.isfinite(err) else max(0.2, 0.9 * np.sqrt(tol / err)))
+    return strain, time, steps, n_t1, pass_id, dt, _OK
 
 
 def advance(
@@ -142,19 +230,30 @@ def advance(
     ------
     CellInversionError
         If a cell area became non-positive.
+    NonFiniteStateError
+        If a force became NaN or infinite (the time and strain are in the message).
     """
     t, p = system.tissue, system.parameters
-    strain, time, steps, n_t1, system.pass_id, ok = _advance(
-        t.positions, t.cell_vertices, t.cell_sides, t.vertex_neighbors, t.vertex_cells,
-        t.box[0], t.box[1], t.strain, time, t_end, rate, frequency, system.area0,
-        system.perimeter0,
-        p.k_area, p.k_perimeter, p.zeta, p.l_c, p.l_new, p.dt_tilde,
-        0.0 if p.dt is None else p.dt, p.dt_max, max_steps, system.stamp, system.pass_id,
-        system.area, system.perimeter, system.force, system.shortest,
-    )  # fmt: skip
+    if p.scheme == "paper" or p.dt is not None:
+        strain, time, steps, n_t1, system.pass_id, status = _advance(
+            system.mesh, t.box[0], t.box[1], system.targets, system.rule, system.work,
+            t.strain, time, t_end, rate, frequency, p.zeta, p.dt_tilde,
+            0.0 if p.dt is None else p.dt, p.dt_max, max_steps, system.pass_id,
+        )  # fmt: skip
+    else:
+        x0, v0 = system.scratch()
+        strain, time, steps, n_t1, system.pass_id, system.dt_next, status = _advance_adaptive(
+            system.mesh, t.box[0], t.box[1], system.targets, system.rule, system.work,
+            t.strain, time, t_end, rate, frequency, p.zeta, p.position_tol, system.dt_next,
+            p.move_fraction, max_steps, system.pass_id, x0, v0,
+        )  # fmt: skip
     t.strain = strain
-    if not ok:
+    if status == _INVERTED:
         raise CellInversionError(
             f"a cell inverted at t = {time:.6g} (strain {strain:.6g}); use a smaller dt_tilde or dt"
+        )
+    if status == _NONFINITE:
+        raise NonFiniteStateError(
+            f"non-finite vertex forces (NaN or inf) at t = {time:.6g} (strain {strain:.6g})"
         )
     return time, int(steps), int(n_t1)

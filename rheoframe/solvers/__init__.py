@@ -134,7 +134,7 @@ class Solver(ABC):
 
     @abstractmethod
     def solve(self, system, y0: np.ndarray, c: np.ndarray, s_out: np.ndarray,
-              event: Event | Sequence[Event] | None = None) -> Solution:
+              event: Event | Sequence[Event] | None = None, jumps=None) -> Solution:
         """Integrate ``system`` from ``y0`` at ``s_out[0]``; states at every ``s_out``.
 
         Parameters
@@ -150,6 +150,9 @@ class Solver(ABC):
         event : Event or sequence of Event, optional
             Crossings to locate (:attr:`Solution.events`); the earliest terminal one stops
             the integration.
+        jumps : array_like, optional
+            Clock values (increasing) where the right-hand side has a kink (e.g. ``|gd|`` in
+            oscillatory shear); the solver must not step across one.
 
         Raises
         ------
@@ -181,15 +184,20 @@ def _atol_vector(atol, labels) -> np.ndarray:
     return np.full(len(labels), float(atol))
 
 
+def _jump_vector(jumps) -> np.ndarray:
+    """Kinks of the right-hand side as a contiguous float array (empty if none)."""
+    return np.ascontiguousarray([] if jumps is None else jumps, dtype=float)
+
+
 def _check_tolerances(rtol: float, atol) -> None:
     from rheoframe.validation import real
 
     real("rtol", rtol, 0.0, 1.0)
     if isinstance(atol, dict):
         for key, value in atol.items():
-            real(f"atol[{key!r}]", value, 0.0)
+            real(f"atol[{key!r}]", value, 0.0, closed="lower")
     else:
-        real("atol", atol, 0.0)
+        real("atol", atol, 0.0, closed="lower")
 
 
 @dataclass(frozen=True)
@@ -203,7 +211,13 @@ class Rosenbrock(Solver):
     rtol : float
         Relative tolerance.
     atol : float or dict
-        Absolute tolerance, per variable label if a dict.
+        Absolute tolerance, per variable label if a dict (default 0: none).
+    scale_floor : float
+        The error of each unknown is measured against
+        ``atol + rtol * max(|y|, scale_floor * max |y| so far)``: relative to the unknown's
+        own scale, so the accuracy (and the steps) are the same at any amplitude of the
+        response; below ``scale_floor`` of its largest value an unknown is controlled
+        absolutely (decayed tails and zero crossings cost nothing extra).
     max_steps : int
         Step limit before a :class:`SolverError`.
     first_step, max_step : float
@@ -213,7 +227,8 @@ class Rosenbrock(Solver):
 
     method: str = "RODAS5"
     rtol: float = 1e-7
-    atol: float | dict = 1e-14
+    atol: float | dict = 0.0
+    scale_floor: float = 1e-7
     max_steps: int = 1_000_000
     first_step: float | None = None
     max_step: float = np.inf
@@ -224,12 +239,15 @@ class Rosenbrock(Solver):
         from rheoframe.validation import Integer, Real
 
         _check_tolerances(self.rtol, self.atol)
+        Real(0.0, 1.0, closed="both")("scale_floor", self.scale_floor)
         Integer(1)("max_steps", self.max_steps)
         Real(0.0, allow_inf=True)("max_step", self.max_step)
         Real(0.0, optional=True)("first_step", self.first_step)
 
-    def _kernel(self, system, y0, c, s_out, event: Event | None = None):
-        """One run of the compiled kernel: ``(Y, stats array, located event or nan)``."""
+    def _kernel(self, system, y0, c, s_out, event: Event | None = None, jumps=None):
+        """One run of the compiled kernel: ``(Y, stats array, located event or nan)``;
+        ``jumps`` (clock values, increasing) are kinks of the right-hand side that every
+        step lands on."""
         from . import rosenbrock as rb
 
         tab = rb.RODAS5 if self.method == "RODAS5" else rb.RODAS4
@@ -238,7 +256,8 @@ class Rosenbrock(Solver):
         result = np.zeros(2)
         status = system.rosenbrock(tab.gamma, float(tab.order), tab.A, tab.C, tab.H, y0, c, s_out,
                                  self.rtol, _atol_vector(self.atol, system._labels),
-                                 system.lower_bounds,
+                                 float(self.scale_floor), system.lower_bounds,
+                                 _jump_vector(jumps),
                                  self.first_step or 0.0, float(self.max_step), self.max_steps,
                                  0 if event is None else 1 + event.terminal,
                                  0.0 if event is None else float(event.level), Y, stats, result)
@@ -247,16 +266,17 @@ class Rosenbrock(Solver):
                               f"{result[0]:.6g} of {s_out[-1]:.6g}")
         return Y, stats, result[1]
 
-    def solve(self, system, y0, c, s_out, event=None) -> Solution:
+    def solve(self, system, y0, c, s_out, event=None, jumps=None) -> Solution:
         events = _events(event)
         s_out = np.ascontiguousarray(s_out, dtype=float)
         native = len(events) == 1 and events[0].function is None and events[0].direction == 1
-        Y, counts, located = self._kernel(system, y0, c, s_out, events[0] if native else None)
+        Y, counts, located = self._kernel(system, y0, c, s_out, events[0] if native else None,
+                                          jumps)
         counts = counts.copy()
         if native:
             locations = (float(located),)
         else:
-            locations, extra = _locate(self, system, c, s_out, Y, events)
+            locations, extra = _locate(self, system, c, s_out, Y, events, jumps)
             counts += extra
         steps, rejected, nf, nj = counts.tolist()
         return Solution(Y, _stats(steps=steps, rejected=rejected, rhs_evaluations=nf,
@@ -264,7 +284,8 @@ class Rosenbrock(Solver):
                         locations)
 
     def describe(self) -> dict:
-        return {"name": self.method, "rtol": self.rtol, "atol": self.atol}
+        return {"name": self.method, "rtol": self.rtol, "atol": self.atol,
+                "scale_floor": self.scale_floor}
 
 
 class _Counted:
@@ -317,7 +338,7 @@ class Scipy(Solver):
 
     def integrate(self, fun: Callable, y0: np.ndarray, s_out: np.ndarray, *,
                   jac: Callable | None = None, atol: np.ndarray | None = None,
-                  events: Sequence[tuple[Callable, Event]] = ()) -> Solution:
+                  events: Sequence[tuple[Callable, Event]] = (), jumps=None) -> Solution:
         """Integrate any ``y' = fun(s, y)`` from ``y0`` at ``s_out[0]``.
 
         Parameters
@@ -331,6 +352,9 @@ class Scipy(Solver):
             Absolute tolerances per unknown (default: this solver's ``atol``, a float).
         events : sequence of (g, Event)
             ``g(s, y)`` (already shifted by the level) with the event it locates.
+        jumps : array_like, optional
+            Kinks of the right-hand side: the span is split there, so no ``solve_ivp`` call
+            straddles one.
 
         Raises
         ------
@@ -348,24 +372,42 @@ class Scipy(Solver):
             handlers.append(handler)
         options = {"jac": jac} if jac is not None and self.method in ("Radau", "BDF",
                                                                        "LSODA") else {}
-        sol = solve_ivp(fun, (s_out[0], s_out[-1]), y0, method=self.method, t_eval=s_out,
-                        rtol=self.rtol, atol=float(self.atol) if atol is None else atol,
-                        events=handlers or None, **options)
-        if not sol.success:
-            raise SolverError(f"solve_ivp {self.method} failed at clock {sol.t[-1]:.6g} of "
-                              f"{s_out[-1]:.6g}: {sol.message}")
-        located = tuple(float(t[0]) if t.size else np.nan for t in (sol.t_events or []))
+        tol = float(self.atol) if atol is None else atol
+        inner = _jump_vector(jumps)
+        inner = inner[(inner > s_out[0]) & (inner < s_out[-1])]
+        edges = np.concatenate([[s_out[0]], inner, [s_out[-1]]])
         y = np.full((s_out.size, y0.size), np.nan)
-        y[:sol.y.shape[1]] = sol.y.T
-        return Solution(y, _stats(rhs_evaluations=sol.nfev, jacobian_evaluations=sol.njev,
-                                  lu_decompositions=sol.nlu), located)
+        located = [np.nan] * len(handlers)
+        counts = {"nfev": 0, "njev": 0, "nlu": 0}
+        state = np.asarray(y0, dtype=float)
+        for a, b in zip(edges[:-1], edges[1:], strict=True):
+            inside = (s_out >= a) & ((s_out < b) | (b == s_out[-1]))
+            t_eval = np.union1d(s_out[inside], [a, b])
+            sol = solve_ivp(fun, (a, b), state, method=self.method, t_eval=t_eval,
+                            rtol=self.rtol, atol=tol, events=handlers or None, **options)
+            if not sol.success:
+                raise SolverError(f"solve_ivp {self.method} failed at clock {sol.t[-1]:.6g} "
+                                  f"of {s_out[-1]:.6g}: {sol.message}")
+            for key in counts:
+                counts[key] += int(getattr(sol, key))
+            keep = np.isin(sol.t, s_out[inside])
+            y[np.searchsorted(s_out, sol.t[keep])] = sol.y.T[keep]
+            for k, found in enumerate(sol.t_events or []):
+                if np.isnan(located[k]) and found.size:
+                    located[k] = float(found[0])
+            if sol.status == 1:                 # a terminal event stopped it
+                break
+            state = sol.y[:, -1]
+        return Solution(y, _stats(rhs_evaluations=counts["nfev"],
+                                  jacobian_evaluations=counts["njev"],
+                                  lu_decompositions=counts["nlu"]), tuple(located))
 
-    def solve(self, system, y0, c, s_out, event=None) -> Solution:
+    def solve(self, system, y0, c, s_out, event=None, jumps=None) -> Solution:
         fn = _Counted(system, c)
         events = _events(event)
         sol = self.integrate(fn.f, y0, s_out, jac=fn.jac,
                              atol=_atol_vector(self.atol, system.labels()),
-                             events=[(e.g(system, c), e) for e in events])
+                             events=[(e.g(system, c), e) for e in events], jumps=jumps)
         sol.stats.update(rhs_evaluations=fn.nf, jacobian_evaluations=fn.nj)
         return sol
 
@@ -383,7 +425,8 @@ class Odeint(Solver):
     def __post_init__(self) -> None:
         _check_tolerances(self.rtol, self.atol)
 
-    def solve(self, system, y0, c, s_out, event=None) -> Solution:
+    def solve(self, system, y0, c, s_out, event=None, jumps=None) -> Solution:
+        """Integrate; ``jumps`` (kinks of the right-hand side) are odeint's ``tcrit``."""
         from scipy.integrate import odeint
 
         if _events(event):
@@ -391,7 +434,7 @@ class Odeint(Solver):
         fn = _Counted(system, c)
         y, info = odeint(fn.f, y0, s_out, Dfun=fn.jac, tfirst=True, rtol=self.rtol,
                          atol=_atol_vector(self.atol, system.labels()), full_output=True,
-                         mxstep=1_000_000)
+                         mxstep=1_000_000, tcrit=None if jumps is None else _jump_vector(jumps))
         if info["message"] != "Integration successful.":
             raise SolverError(f"odeint failed: {info['message']}")
         return Solution(y, _stats(steps=info["nst"][-1], rhs_evaluations=fn.nf,
@@ -401,7 +444,7 @@ class Odeint(Solver):
         return {"name": "odeint", "rtol": self.rtol, "atol": self.atol}
 
 
-def _locate(solver: Rosenbrock, system, c, s_out, Y, events):
+def _locate(solver: Rosenbrock, system, c, s_out, Y, events, jumps=None):
     """First crossing of each event, bracketed between outputs and refined by Brent's method
     on re-integrations from the output before it; outputs past the earliest terminal event
     become nan.  Returns the locations and the extra kernel work (4 counts)."""
@@ -421,7 +464,8 @@ def _locate(solver: Rosenbrock, system, c, s_out, Y, events):
         def along(s, i=i, g=g, values=values):
             if s == s_out[i]:
                 return values[i]
-            y, counts, _ = solver._kernel(system, Y[i], c, np.array([s_out[i], s]))
+            y, counts, _ = solver._kernel(system, Y[i], c, np.array([s_out[i], s]), None,
+                                          jumps)
             extra[:] += counts
             return g(s, y[-1])
 
