@@ -27,7 +27,7 @@ from .base import Protocol, check_material
 __all__ = ["Oscillatory", "OscillatoryResult", "FrequencySweep", "AmplitudeSweep",
            "SweepResult"]
 
-_SHOOTING_SOLVER = Rosenbrock(rtol=1e-10, atol=1e-14)
+_SHOOTING_SOLVER = Rosenbrock(rtol=1e-10)
 
 
 def _analysis_class():
@@ -175,6 +175,14 @@ def _state_vector(fields: dict, index: int) -> np.ndarray:
     return np.concatenate(parts).astype(float)
 
 
+def _reflection(template: dict) -> np.ndarray:
+    """Signs of the state vector's entries under ``y -> -y``: tensors' ``xy`` flip."""
+    signs = []
+    for v in template.values():
+        signs += [1.0] if np.ndim(v[0]) == 0 else [1.0, -1.0, 1.0]
+    return np.array(signs)
+
+
 def _state_dict(template: dict, x: np.ndarray) -> dict:
     out, k = {}, 0
     for name, v in template.items():
@@ -231,12 +239,15 @@ class Oscillatory(Protocol):
     def period(self) -> float:
         return 2 * np.pi / self.frequency
 
-    def _period(self, material, state, k: int, n: int, options: dict) -> Response:
-        times = self.period * (k + np.linspace(0.0, 1.0, n))
-        where = f"period {k} (t = {times[0]:.6g} to {times[-1]:.6g})"
+    def _period(self, material, state, k: int, n: int, options: dict,
+                span: float = 1.0) -> Response:
+        """Period ``k`` (or its first ``span`` fraction) from ``state``: the flow is periodic,
+        so it is integrated from ``t = 0`` and reported from ``t = k T``."""
+        times = span * self.period * np.linspace(0.0, 1.0, n)
+        where = f"period {k} (t = {k * self.period:.6g} to {(k + span) * self.period:.6g})"
         with self.failures(material, where):
             try:
-                return material.respond(self.flow, times, initial=state, **options)
+                r = material.respond(self.flow, times, initial=state, **options)
             except ValueError as exc:
                 if state is None:
                     raise
@@ -244,37 +255,63 @@ class Oscillatory(Protocol):
                 raise SolverError(f"the state reached by integration was rejected: {exc}; "
                                   f"tighten the solver tolerances or use fewer, longer "
                                   f"steps (max_step)") from None
+        return dataclasses.replace(r, time=times + k * self.period)
+
+    def _half(self, material, x, template, k: int, n: int, options: dict):
+        """The half-period map followed by the reflection ``y -> -y``: ``R P_half(x)``, and
+        each component's largest magnitude over the half period.
+
+        ``gd(t + T/2) = -gd(t)`` and a frame-invariant model commutes with the reflection
+        ``R`` (tensors' ``xy`` components change sign), so a fixed point of ``R P_half`` is
+        periodic; ``R`` turns the near-neutral mode of the orientation's mean (it relaxes at
+        the fluidity, ~0 at small amplitude) into a well-conditioned one.
+        """
+        r = self._period(material, _state_dict(template, x), k, n, options, span=0.5)
+        path = np.array([_state_vector(r.fields, i) for i in range(n)]) * _reflection(template)
+        return path[-1], np.abs(path).max(axis=0)
 
     def _shoot(self, material, state, k: int, options: dict):
-        """Newton on x -> P(x) - x, P the one-period map (finite-difference monodromy).
+        """Newton on ``x -> R P_half(x) - x`` (see :meth:`_half`) in variables scaled by
+        each component's size over the half period, with a finite-difference Jacobian.
 
-        An accelerator only: returns the best iterate (the residual may stall at the
-        integrator's accuracy); :meth:`run` verifies periodicity.
+        Directions along which ``R P_half - I`` is singular to within the integration's
+        accuracy (modes that relax over ~1e6 periods or more: the fluidity at amplitudes
+        below ~1e-6) are left as the transient from rest left them: a Newton step there
+        would only amplify the integration error.  An accelerator only: returns the best
+        iterate and the periods it cost; :meth:`run` verifies periodicity.
         """
         template = {name: [v] for name, v in state.items()}
         x = _state_vector(template, 0)
         free = np.flatnonzero(x != 0.0)          # identically-zero components stay zero
-        periods, best, best_norm = 0, None, np.inf
-        for _ in range(8):
-            r = self._period(material, _state_dict(template, x), k, 2, options)
-            px = _state_vector(r.fields, -1)
-            periods += 1
-            norm = np.max(np.abs(px - x)[free] / (np.abs(x[free]) + 1e-12))
+        halves, best, best_norm, stalls = 0, x, np.inf, 0
+        for iteration in range(8):
+            try:
+                px, size = self._half(material, x, template, k, 17, options)
+            except (SolverError, ValueError):    # a Newton step left the valid states
+                if iteration == 0:
+                    raise
+                break
+            halves += 1
+            scale = np.maximum(np.maximum(size, np.abs(x)), 1e-300)[free]
+            residual = (px - x)[free] / scale
+            norm = np.abs(residual).max()
+            stalls = 0 if norm < 0.5 * best_norm else stalls + 1
             if norm < best_norm:
                 best, best_norm = px, norm
-            if norm <= 1e-9:
+            if norm <= 1e-10 or stalls == 2:     # converged, or at the integration's accuracy
                 break
-            J = np.empty((free.size, free.size))
+            M = np.empty((free.size, free.size))
             for col, j in enumerate(free):
-                dx = 1e-6 * max(abs(x[j]), 1e-3)
                 xp = x.copy()
-                xp[j] += dx
-                rp = self._period(material, _state_dict(template, xp), k, 2, options)
-                J[:, col] = (_state_vector(rp.fields, -1)[free] - px[free]) / dx
-                periods += 1
+                xp[j] += 1e-4 * scale[col]
+                M[:, col] = (self._half(material, xp, template, k, 2, options)[0] - px)[free] / (
+                    1e-4 * scale)
+                halves += 1
+            U, sv, Vt = np.linalg.svd(M - np.eye(free.size))
+            keep = sv > 1e-6
             x = x.copy()
-            x[free] += np.linalg.solve(J - np.eye(free.size), -(px - x)[free])
-        return _state_dict(template, best), periods
+            x[free] += scale * (Vt[keep].T @ ((U[:, keep].T @ -residual) / sv[keep]))
+        return _state_dict(template, best), (halves + 1) // 2
 
     def _not_periodic(self, material, periods: int, change: float) -> SolverError:
         return SolverError(f"{self.describe()} on {material!r}: not periodic after "

@@ -42,6 +42,9 @@ COMMANDS: tuple[Command, ...] = (
     Command("figures", "rheoframe.figures", "reproduce the paper's continuum figures"),
     Command("vertex", "rheoframe.models.vertex.cli", "vertex-model simulations (CSV + PNG)"),
     Command("cache", "rheoframe.cache_cli", "inspect or clear the compiled-code cache"),
+    Command("sweep", "rheoframe.sweep.cli", "parameter sweeps on Dask (resumable store)"),
+    Command("fit", "rheoframe.fit.cli", "fit a model to data files (TOML spec)"),
+    Command("paper", "rheoframe.fit.paper", "vertex sweeps + continuum fit, Figs. 2 and 3"),
 )
 
 
