@@ -1,9 +1,10 @@
 """Vertex-model throughput: overdamped shear steps per second against system size.
 
-A step is what a production run does every step: areas, perimeters and forces, the T1 scan
-(a T1 pass whenever an edge is below ``l_c``), the adaptive step ``dt = 0.01 l_min / F_max``,
-the Lees-Edwards update and wrap.  Each size starts from a seeded tiling partly relaxed by FIRE
-and is sheared at ``gd = 1e-3`` (the paper's rate); compilation is excluded (warm-up run).
+A step is what a production run of ``scheme="paper"`` does every step: areas, perimeters and
+forces, the T1 scan (a T1 pass whenever an edge is below ``l_c``), the paper's step
+``dt = 0.01 l_min / F_max``, the Lees-Edwards update and wrap.  Each size starts from a seeded
+tiling partly relaxed by FIRE and is sheared at ``gd = 1e-3`` (the paper's rate); compilation
+is excluded (warm-up run).
 
 Single thread: the default serial kernels.  Two threads: the same kernels compiled with
 ``parallel=True`` (``RHEOFRAME_VERTEX_PARALLEL=1``, ``NUMBA_NUM_THREADS=2``), run in a
@@ -38,7 +39,7 @@ def measure(n_cells: int, seconds: float) -> dict:
     from rheoframe.models.vertex.system import System
     from rheoframe.models.vertex.tiling import random_tiling
 
-    system = System(random_tiling(n_cells, seed=0), VertexParameters(p0=3.8))
+    system = System(random_tiling(n_cells, seed=0), VertexParameters(p0=3.8, scheme="paper"))
     minimize(system, ftol=1e-4, max_steps=2000)
     time_reached, steps, _ = advance(system, 0.0, 1e12, 1e-3, max_steps=20)  # warm-up
     trial = 200

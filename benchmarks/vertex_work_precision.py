@@ -148,6 +148,7 @@ def _plot(rows: list[dict], path: str) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullFormatter
 
     cases = sorted({(r["n_cells"], r["rate"]) for r in rows})
     fig, axes = plt.subplots(1, len(cases), figsize=(4 * len(cases), 3.5), squeeze=False)
@@ -157,6 +158,7 @@ def _plot(rows: list[dict], path: str) -> None:
             marker = "s" if r["scheme"] == "paper" else "o"
             ax.loglog(r["wall"], max(r["dev_stress"], 1e-8), marker, label=r["scheme"])
         ax.axhline(sel[0]["noise"]["stress"], color="gray", ls="--", label="noise (1 SE)")
+        ax.xaxis.set_minor_formatter(NullFormatter())
         ax.set_title(f"$N_c$ = {n}, $\\dot\\gamma$ = {rate:g}")
         ax.set_xlabel("wall time (s)")
         ax.set_ylabel("deviation of mean shear stress")

@@ -11,11 +11,20 @@ autocorrelation time of that quantity over the window (``statistical_inefficienc
 
 from __future__ import annotations
 
+import contextlib
+import io
 import warnings
 
 import numpy as np
 
 __all__ = ["steady_window", "window_mean"]
+
+
+def _timeseries():
+    """``pymbar.timeseries``, imported without the banner pymbar prints when JAX is missing."""
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+        from pymbar import timeseries
+    return timeseries
 
 
 def steady_window(series: np.ndarray, min_fraction: float = 0.25) -> int:
@@ -33,8 +42,7 @@ def steady_window(series: np.ndarray, min_fraction: float = 0.25) -> int:
     int
         ``t0``: samples ``series[t0:]`` form the steady window.
     """
-    from pymbar import timeseries
-
+    timeseries = _timeseries()
     x = np.asarray(series, dtype=float)
     if x.ndim != 1 or x.size < 4 or not np.all(np.isfinite(x)):
         raise ValueError("series must be a finite 1-D array of at least 4 samples")
@@ -63,8 +71,7 @@ def window_mean(samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         ``error = std / sqrt(n / g)``, ``g = 1 + 2 tau_int >= 1``; zero for a constant
         component.
     """
-    from pymbar import timeseries
-
+    timeseries = _timeseries()
     x = np.asarray(samples, dtype=float)
     flat = x.reshape(x.shape[0], -1)
     err = np.zeros(flat.shape[1])
