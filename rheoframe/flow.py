@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Flow", "FlowHistory"]
+__all__ = ["Flow", "FlowHistory", "ShearStress"]
 
 SIMPLE_SHEAR = ((0, 1), (0, 0))
 PLANAR_EXTENSION = ((1, 0), (0, -1))
@@ -103,6 +103,16 @@ class Flow:
         if self.frequency is None:
             return np.full_like(t, self.rate)
         return self.rate * np.cos(self.frequency * t)
+
+    def kinks(self, start: float, stop: float) -> np.ndarray:
+        """Times in ``(start, stop)`` where ``|rate(t)|`` has a kink (harmonic rate: the
+        zeros of ``cos(frequency t)``), increasing; empty for a constant rate."""
+        if self.frequency is None or self.rate == 0:
+            return np.empty(0)
+        half = np.pi / self.frequency
+        first, last = np.floor(start / half - 0.5), np.ceil(stop / half - 0.5)
+        t = (np.arange(first, last + 1) + 0.5) * half
+        return t[(t > start) & (t < stop)]
 
     @property
     def kind(self) -> str:
@@ -205,3 +215,37 @@ class FlowHistory:
     def to_dict(self) -> dict:
         return {"kind": "history", "shape": [list(r) for r in self.shape],
                 "rates": [f.rate for f in self.segments], "durations": list(self.durations)}
+
+
+@dataclass(frozen=True)
+class ShearStress:
+    """Stress-controlled simple shear: ``Sigma_xy(t) = stress`` for ``t > 0``, from rest.
+
+    The loading of a creep test.  The shear rate is then an unknown that the material finds
+    (materials with ``capabilities.stress_control``); at ``t = 0+`` the material takes the
+    instantaneous step strain that raises the stress to ``stress``.
+
+    Parameters
+    ----------
+    stress : float
+        Imposed shear stress ``S0 > 0`` (stress units).
+    """
+
+    stress: float
+
+    def __post_init__(self) -> None:
+        from .validation import real
+
+        object.__setattr__(self, "stress", real("stress", self.stress, 0.0))
+
+    shape = SIMPLE_SHEAR
+    frequency = None
+
+    @property
+    def kind(self) -> str:
+        return "shear_stress"
+
+    def to_dict(self) -> dict:
+        return {"kind": "simple_shear", "rate": None, "control": "stress",
+                "stress": self.stress, "shape": [list(r) for r in SIMPLE_SHEAR],
+                "frequency": None}
