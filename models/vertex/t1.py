@@ -112,12 +112,15 @@ def t1_pass(
     stamp: np.ndarray,
     pass_id: int,
     counters: np.ndarray,
+    shortest: np.ndarray,
 ) -> int:
     """One T1 pass over all edges, in place; returns the number of T1s performed.
 
     ``stamp`` (N_c,) int64 records the last pass in which each cell took part in a T1;
     ``pass_id`` must increase from pass to pass.  ``counters[0]`` is incremented for every
-    T1 undone by the energy check.
+    T1 undone by the energy check.  Only vertices whose shortest edge ``shortest`` (N_v,) was
+    below ``l_c`` at the last force evaluation are scanned (an edge that a flip in this pass
+    shortens is caught by the next pass).
     """
     pos = mesh.pos
     cell_vertices = mesh.cell_vertices
@@ -128,6 +131,8 @@ def t1_pass(
     l_new = rule.l_new
     count = 0
     for a in range(pos.shape[0]):
+        if shortest[a] >= l_c:
+            continue
         for j in range(3):
             b = vertex_neighbors[a, j]
             if b < a:
@@ -265,7 +270,9 @@ def resolve_t1(
     n_t1 = 0
     if lmin < rule.l_c and amin > 0.0 and np.isfinite(fmax):
         pass_id += 1
-        n_t1 = t1_pass(mesh, lx, ly, offset, targets, rule, work.stamp, pass_id, work.counters)
+        n_t1 = t1_pass(
+            mesh, lx, ly, offset, targets, rule, work.stamp, pass_id, work.counters, work.shortest
+        )
         if n_t1 > 0:
             lmin, fmax, amin = compute_forces(mesh, lx, ly, offset, targets, work)
     return lmin, fmax, amin, n_t1, pass_id

@@ -46,7 +46,7 @@ def test_invariants_after_every_t1_pass_at_finite_strain():
         rule = T1Rule(l_c=0.35, l_new=0.4, energy_check=False, l_force=0.0)
         total += t1_pass(
             system.mesh, t.box[0], t.box[1], t.offset, system.targets, rule, system.stamp,
-            pass_id, system.work.counters,
+            pass_id, system.work.counters, system.work.shortest,
         )  # fmt: skip
         assert_invariants(system)
     assert total > 20
