@@ -127,3 +127,20 @@ def test_forces_do_not_depend_on_which_periodic_image_is_stored(strain, vertex, 
     system.compute()
     np.testing.assert_allclose(system.force, force, atol=1e-9)
     np.testing.assert_allclose(system.area, area, atol=1e-9)
+
+
+def test_one_geometry_pass_gives_every_observable():
+    """``measure`` derives everything from one walk over the cells; each value equals the one
+    computed on its own (forces, the virial form, the shape tensors)."""
+    from rheoframe.models.vertex.observables import ORIENTATIONS, measure, shape_index
+
+    system = sheared_system()
+    obs = measure(system, "shape_index")
+    np.testing.assert_array_equal(obs["stress"], stress(system))
+    np.testing.assert_allclose(obs["paper_stress"], virial_stress(system), atol=1e-12)
+    assert obs["perimeter"] == shape_index(system)
+    assert obs["energy"] == pytest.approx(system.energy() / system.tissue.n_cells, rel=1e-13)
+    for name in ORIENTATIONS:
+        np.testing.assert_allclose(obs[f"orientation_{name}"],
+                                   shape_tensor(system, name).mean(axis=0), rtol=1e-13)  # fmt: skip
+    np.testing.assert_array_equal(obs["orientation"], obs["orientation_shape_index"])
