@@ -32,7 +32,7 @@ from scipy.optimize import brentq
 
 from .codegen import parameter_vector
 from .flow import Flow
-from .integrate import check_times, system_for, to_fields, to_unknowns
+from .integrate import check_times, initial_state, system_for, to_fields, to_unknowns
 from .model import ConstitutiveModel
 from .response import Response
 from .solvers import SolverError
@@ -41,7 +41,7 @@ from .step import instantaneous_step
 __all__ = ["CreepError", "step_for_stress", "constrained_rate", "creep"]
 
 MAX_STEP_STRAIN = 1e3   # largest instantaneous step searched for the stress jump
-STEP_XTOL = 1e-15       # absolute tolerance on g0; the step map itself is exact to 1e-12
+STEP_XTOL = 1e-15       # tolerance on g0 relative to its bracket; the step map is exact to 1e-12
 ROOT_RTOL = 1e-13       # |g(gd)| below ROOT_RTOL * (terms of g) counts as a root
 BAUMGARTE = 10.0        # k times the duration of the run
 METHODS = ("LSODA", "Radau", "BDF")
@@ -84,7 +84,7 @@ def step_for_stress(model: ConstitutiveModel, stress: float, *,
     params = model.parameters
 
     def excess(g0: float) -> float:
-        state = instantaneous_step(model, g0)
+        state = instantaneous_step(model, g0) if g0 > 0 else initial_state(model, None)
         system = system_for(model, flow, state, clock="time")
         c = parameter_vector(system, params, flow)
         return system.shear_stress(to_unknowns(system, state, params, 1.0), c) - stress
@@ -96,7 +96,7 @@ def step_for_stress(model: ConstitutiveModel, stress: float, *,
                              f"t = 0+: no instantaneous step up to strain {max_strain:g} "
                              f"reaches it")
         lo, hi = hi, min(2 * hi, max_strain)
-    g0 = hi if excess(hi) == 0 else brentq(excess, lo, hi, xtol=STEP_XTOL, rtol=1e-15)
+    g0 = hi if excess(hi) == 0 else brentq(excess, lo, hi, xtol=STEP_XTOL * hi, rtol=1e-15)
     return g0, instantaneous_step(model, g0)
 
 

@@ -5,6 +5,7 @@ import os
 import tempfile
 
 import matplotlib
+import pytest
 from hypothesis import HealthCheck, settings
 
 # The tests never touch the user's cache: unless RHEOFRAME_CACHE_DIR names one (CI and the
@@ -19,3 +20,14 @@ matplotlib.use("Agg")
 settings.register_profile("default", deadline=None, max_examples=25,
                           suppress_health_check=[HealthCheck.too_slow])
 settings.load_profile("default")
+
+
+def pytest_collection_modifyitems(config, items):
+    """Tests marked ``fuzz`` run only when a ``-m`` expression names the marker
+    (``pytest -m fuzz``), so the default run and ``-m "not slow"`` both leave them out."""
+    if "fuzz" in (config.option.markexpr or ""):
+        return
+    skip = pytest.mark.skip(reason="the long fuzz run: select it with -m fuzz")
+    for item in items:
+        if "fuzz" in item.keywords:
+            item.add_marker(skip)

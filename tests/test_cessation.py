@@ -3,7 +3,8 @@
 With no flow every model's orientation obeys ``d sigma/dt = -a sigma`` with the fluidity
 frozen (strain-driven) or ``a = 1/lambda`` (Maxwell): each component decays as
 ``exp(-a t)``.  Tolerances: RODAS5 at rtol 1e-10 on these contracting relaxations has a global
-error within the sum of its local tolerances, ``steps * (rtol |y| + atol)`` (:func:`close`).
+error within the sum of its local tolerances,
+``steps * (rtol |y| + atol + rtol scale_floor max|y|)`` (:func:`close`).
 """
 
 import numpy as np
@@ -21,7 +22,8 @@ IDS = ["Maxwell", "FluidityMaxwell", "Tissue3.7", "Tissue4.0"]
 def close(actual, desired, r) -> None:
     """``actual == desired`` within the sum of the local error tolerances of run ``r``."""
     steps = r.info["stats"]["steps"]
-    np.testing.assert_allclose(actual, desired, rtol=steps * TIGHT.rtol, atol=steps * TIGHT.atol)
+    floor = TIGHT.atol + TIGHT.rtol * TIGHT.scale_floor * np.abs(desired).max()
+    np.testing.assert_allclose(actual, desired, rtol=steps * TIGHT.rtol, atol=steps * floor)
 
 
 @pytest.mark.parametrize("G, lam, gd", [(1.0, 1.0, 1e-3), (2.0, 0.5, 0.7), (0.5, 2.0, 3.0)])
@@ -65,15 +67,17 @@ def test_tissue_after_steady_shear(p0, gd):
     np.testing.assert_allclose(r["fluidity"], a, rtol=1e-15)          # frozen (ulps)
     close(r["orientation"], sigma * np.exp(-a * r.time)[:, None, None], r)
 
-    def dp(t, p):
+    def dq(t, q):               # q = p - p0, integrated as such: no cancellation near p0
         P = m.p0_star + m.alpha * np.sum(sigma**2) * np.exp(-2 * a * t)
-        return -(p - m.p0) * (p - P) / m.tau_p
+        return -q * (q + m.p0 - P) / m.tau_p
 
-    ref = solve_ivp(dp, (0, duration), [float(steady.fields["perimeter"])], method="Radau",
-                    t_eval=r.time, rtol=1e-12, atol=1e-14).y[0]
+    q0 = float(steady.fields["perimeter"]) - m.p0
+    qref = solve_ivp(dq, (0, duration), [q0], method="Radau", t_eval=r.time, rtol=1e-12,
+                     atol=1e-30).y[0]
+    ref = m.p0 + qref
     close(r["perimeter"], ref, r)
     dev = sigma - 0.5 * np.trace(sigma) * np.eye(2)
-    stress = m.C * (ref - p0)[:, None, None] * dev * np.exp(-a * r.time)[:, None, None]
+    stress = m.C * qref[:, None, None] * dev * np.exp(-a * r.time)[:, None, None]
     close(r.stress, stress, r)
     rest = m.rest_state()["perimeter"]
     assert r["perimeter"][-1] == pytest.approx(rest, abs=1e-9)       # zero-shear state

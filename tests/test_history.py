@@ -29,7 +29,8 @@ def test_history_equals_chained_phases(model):
     one = model.respond(history, times)
     first = model.respond(rf.Flow.simple_shear(rate), times[times <= stop])
     state = {k: v[-1] for k, v in first.fields.items()}
-    second = model.respond(rf.Flow.simple_shear(0.0), times[times >= stop], initial=state)
+    second = model.respond(rf.Flow.simple_shear(0.0), times[times >= stop] - stop,
+                           initial=state)
     chained = np.concatenate([first.stress, second.stress[1:]])
     np.testing.assert_allclose(one.stress, chained, rtol=1e-9, atol=1e-14)
     np.testing.assert_allclose(one.strain, np.minimum(times, stop) * rate)

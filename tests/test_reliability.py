@@ -172,6 +172,25 @@ def test_tiny_amplitude_transient_matches_independent_solution(g0):
     assert np.abs(r.shear_stress - ref).max() <= 1e-6 * np.abs(ref).max()
 
 
+@pytest.mark.parametrize("stress", [1e-12, 1e-9, 1e-3])
+def test_maxwell_creep_at_tiny_stress(stress):
+    """UCM creep: gamma = S0/G + S0 t/(G lam) at any stress (the stress jump's bracket once
+    started at a step strain of 1e-6 and refined from a zero step: "strain = 0.0")."""
+    from rheoframe.protocols import Creep
+
+    m = Maxwell(modulus=2.0, relaxation_time=0.5)
+    r = Creep(stress=stress, duration=10.0, n=11).run(m)
+    np.testing.assert_allclose(r.strain, stress / 2.0 + stress * r.time / 1.0, rtol=1e-8)
+
+
+def test_tissue_creep_at_tiny_stress_jumps_elastically():
+    """The solid's instantaneous strain under a tiny stress is S0 / G0, G0 = C (p0* - p0)."""
+    from rheoframe.protocols import Creep
+
+    r = Creep(stress=1e-10, duration=1.0, n=5).run(SOLID)
+    assert r.strain[0] == pytest.approx(1e-10 / SOLID.modulus, rel=1e-6)
+
+
 # --- item 3: the kinks of |gd| in oscillatory shear --------------------------------------
 
 def test_kinks_are_the_zeros_of_the_rate():

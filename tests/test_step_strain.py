@@ -4,7 +4,7 @@ Tolerances: the instantaneous step is integrated at rtol 1e-12 (its map is polyn
 exponential in the strain), so its state is checked to 1e-11.  Relaxations use RODAS5 at
 rtol 1e-10: each step commits at most rtol of relative error and the decaying (contracting)
 dynamics does not amplify it, so the global error is bounded by the sum of the local
-tolerances, ``steps * (rtol |y| + atol)`` (:func:`close`).
+tolerances, ``steps * (rtol |y| + atol + rtol scale_floor max|y|)`` (:func:`close`).
 A ramp of duration T differs from the step by O(T / lambda).
 """
 
@@ -24,7 +24,8 @@ IDS = ["Maxwell", "FluidityMaxwell", "Tissue3.7", "Tissue4.0"]
 def close(actual, desired, r) -> None:
     """``actual == desired`` within the sum of the local error tolerances of run ``r``."""
     steps = r.info["stats"]["steps"]
-    np.testing.assert_allclose(actual, desired, rtol=steps * TIGHT.rtol, atol=steps * TIGHT.atol)
+    floor = TIGHT.atol + TIGHT.rtol * TIGHT.scale_floor * np.abs(desired).max()
+    np.testing.assert_allclose(actual, desired, rtol=steps * TIGHT.rtol, atol=steps * floor)
 
 
 def affine(sigma: np.ndarray, g0: float) -> np.ndarray:

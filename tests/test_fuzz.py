@@ -1,0 +1,369 @@
+"""Fuzz suite (issue 8): every protocol x every model x adversarial settings.
+
+Each generated case builds a model and a protocol from drawn settings and runs it.  It must
+end in one of two ways:
+
+* a result whose numbers are finite and meet the invariants: ``q = p - p0 >= 0`` and
+  fluidity ``>= 0`` (tissue model), ``sigma + I`` positive definite, a symmetric stress, and
+  the output times the protocol asked for (:func:`check_result`); or
+* a documented exception (:func:`check_exception`): ``TypeError``/``ValueError`` naming the
+  bad setting or parameter (with its allowed range), ``NotSupported`` for a capability the
+  material lacks, or a ``SolverError`` for a valid request the numerics cannot meet (e.g.
+  not periodic to ``tol``), naming the protocol and its settings.
+
+Drawn values: tiny and huge rates, amplitudes, strains and durations (1e-12 .. 1e6 and the
+extremes 1e-300, 1e300), ``p0`` on both sides of ``p0*`` and ``p0**`` and exactly on them,
+strings, bools, ``None``, NaN, inf, zero and negative numbers, and direct ``respond`` calls
+with output grids starting after ``t = 0``.
+
+``pytest -m fuzz tests/test_fuzz.py`` runs ``RHEOFRAME_FUZZ_CASES`` cases (default 10,000,
+the vertex model on 16-cell tilings included); the default run (CI) draws a small sample of
+the continuum models.  With ``RHEOFRAME_FUZZ_REPORT=<path>`` the counts per category are
+written there as JSON (they go into ``docs/reliability.md``).
+"""
+
+from __future__ import annotations
+
+import atexit
+import json
+import math
+import os
+from collections import Counter
+from functools import cache
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, event, given, settings
+from hypothesis import strategies as st
+
+import rheoframe as rf
+from rheoframe import protocols
+from rheoframe.material import NotSupported
+from rheoframe.models import FluidityMaxwell, Maxwell, TissueModel
+from rheoframe.solvers import SolverError
+
+P0_STAR = 3.85
+P0_2STAR = P0_STAR + 0.36 * (2 / 2.0**2 + 4 / 2.0**4)          # defaults: alpha 0.36, beta 2
+COUNTS: Counter = Counter()
+
+
+def _report() -> None:
+    path = os.environ.get("RHEOFRAME_FUZZ_REPORT")
+    if path and COUNTS:
+        with open(path, "w") as fh:
+            json.dump(dict(sorted(COUNTS.items())), fh, indent=1)
+
+
+atexit.register(_report)
+
+
+def tally(*labels: str) -> None:
+    for label in labels:
+        COUNTS[label] += 1
+        event(label)
+
+
+# --- drawn values ---------------------------------------------------------------------------
+
+BAD = st.sampled_from(["1e-3", "abc", True, False, None, math.nan, math.inf, -math.inf,
+                       -1.0, 0.0, [1.0], 1j])
+
+
+def log_uniform(lo: float, hi: float):
+    return st.floats(math.log10(lo), math.log10(hi)).map(lambda x: 10.0**x)
+
+
+#: strictly positive magnitudes, tiny to huge (rates, amplitudes, strains, durations)
+MAGNITUDE = st.one_of(log_uniform(1e-12, 1e6), st.sampled_from([1e-300, 1e-9, 1e3, 1e300]))
+
+
+def p0_values():
+    near = st.sampled_from([0.0, 1e-12, 1e-6, 1e-3, 0.05])
+    sides = st.tuples(st.sampled_from([P0_STAR, P0_2STAR]), st.sampled_from([-1.0, 1.0]), near)
+    return st.one_of(sides.map(lambda t: t[0] + t[1] * t[2]), st.floats(3.0, 4.6))
+
+
+def value(good):
+    """``("ok", v)`` from ``good`` or, one time in 15, ``("bad", v)`` from :data:`BAD`."""
+    return st.integers(0, 14).flatmap(
+        lambda i: BAD.map(lambda v: ("bad", v)) if i == 0 else good.map(lambda v: ("ok", v)))
+
+
+# --- models -----------------------------------------------------------------------------
+
+@st.composite
+def continuum_model(draw):
+    kind = draw(st.sampled_from(["Maxwell", "FluidityMaxwell", "TissueModel"]))
+    if kind == "Maxwell":
+        spec = {"modulus": draw(value(log_uniform(1e-6, 1e6))),
+                "relaxation_time": draw(value(log_uniform(1e-4, 1e4)))}
+    elif kind == "FluidityMaxwell":
+        spec = {"modulus": draw(value(log_uniform(1e-6, 1e6))),
+                "beta": draw(value(st.floats(1.01, 10.0)))}
+    else:
+        spec = {"p0": draw(value(p0_values()))}
+        if draw(st.booleans()):
+            spec["tau_p"] = draw(value(log_uniform(1e-3, 10.0)))
+    bad = {k for k, (tag, _) in spec.items() if tag == "bad"}
+    return kind, {k: v for k, (_, v) in spec.items()}, bad
+
+
+@cache
+def _vertex(p0: float, seed: int):
+    from rheoframe.models.vertex import VertexModel
+
+    return VertexModel(p0=p0, n_cells=16, seed=seed)
+
+
+@st.composite
+def vertex_model(draw):
+    p0 = draw(st.sampled_from([3.7, P0_STAR, 4.0]))
+    return "VertexModel", {"p0": p0, "seed": draw(st.sampled_from([1, 2]))}, set()
+
+
+def build_model(kind: str, params: dict):
+    if kind == "VertexModel":
+        return _vertex(params["p0"], params["seed"])
+    return {"Maxwell": Maxwell, "FluidityMaxwell": FluidityMaxwell,
+            "TissueModel": TissueModel}[kind](**params)
+
+
+# --- protocols --------------------------------------------------------------------------
+
+def _grid(draw, spec: dict) -> None:
+    spec["n"] = draw(value(st.integers(2, 40)))
+    spec["spacing"] = draw(value(st.sampled_from(["log", "linear"])))
+    spec["decades"] = draw(value(st.floats(0.5, 12.0)))
+
+
+@st.composite
+def protocol(draw, vertex: bool = False):
+    """``(name, settings, bad settings)``; ``vertex`` keeps the simulated time short."""
+    name = draw(st.sampled_from(sorted(protocols.registry())))
+    mag = log_uniform(1e-3, 1.0) if vertex else MAGNITUDE
+    short = log_uniform(1e-3, 0.05) if vertex else MAGNITUDE
+    spec: dict = {}
+    if name == "Startup":
+        spec = {"rate": draw(value(mag)), "strain": draw(value(short)),
+                "n": draw(value(st.integers(2, 40)))}
+        if draw(st.booleans()):
+            spec["threshold"] = draw(value(st.floats(-1.0, 10.0)))
+            spec["stop_at_threshold"] = draw(value(st.booleans()))
+    elif name == "Cessation":
+        spec = {"rate": draw(value(mag)),
+                "strain_before": draw(value(st.one_of(short, st.just(math.inf), st.none()))),
+                "duration": draw(value(short))}
+        _grid(draw, spec)
+    elif name == "StepStrain":
+        spec = {"amplitude": draw(value(st.one_of(short, log_uniform(1e-10, 10.0)))),
+                "duration": draw(value(short))}
+        if vertex or draw(st.booleans()):
+            spec["ramp_time"] = draw(value(log_uniform(1e-3, 1.0)))
+        _grid(draw, spec)
+    elif name == "Creep":
+        spec = {"stress": draw(value(st.one_of(log_uniform(1e-10, 10.0), mag))),
+                "duration": draw(value(short))}
+        _grid(draw, spec)
+    elif name == "PlanarExtension":
+        spec = {"rate": draw(value(mag)), "strain": draw(value(short)),
+                "n": draw(value(st.integers(2, 40)))}
+    elif name in ("FlowCurve", "ExtensionalFlowCurve"):
+        rates = st.lists(mag, min_size=1, max_size=4).map(sorted)
+        bad_rates = st.sampled_from([[], [math.nan], [-1.0], ["1"], [1e-3, math.inf], "fast"])
+        spec = {"rates": draw(st.integers(0, 14).flatmap(
+            lambda i: bad_rates.map(lambda r: ("bad", r)) if i == 0
+            else rates.map(lambda r: ("ok", r))))}
+    elif name == "Oscillatory":
+        spec = {"amplitude": draw(value(log_uniform(1e-10, 10.0))),
+                "frequency": draw(value(log_uniform(1e-3, 1e3))),
+                "cycles": draw(value(st.integers(2 if vertex else 1, 4))),
+                "points_per_cycle": draw(value(st.integers(32, 64))),
+                "tol": draw(value(st.sampled_from([1e-8, 1e-6, 1e-3, 0.5])))}
+        if not vertex and draw(st.booleans()):
+            spec["method"] = draw(value(st.sampled_from(["shooting", "integrate"])))
+            spec["max_cycles"] = draw(value(st.integers(1, 40)))
+    elif name in ("FrequencySweep", "AmplitudeSweep"):
+        axis = "frequencies" if name == "FrequencySweep" else "amplitudes"
+        values = st.lists(log_uniform(1e-3, 1e2) if axis == "frequencies"
+                          else log_uniform(1e-8, 5.0), min_size=1, max_size=3)
+        bad_values = st.sampled_from([[], [0.0], [math.nan], "x"])
+        spec = {axis: draw(st.integers(0, 14).flatmap(
+            lambda i: bad_values.map(lambda v: ("bad", v)) if i == 0
+            else values.map(lambda v: ("ok", v)))),
+                "points_per_cycle": draw(value(st.integers(32, 64)))}
+    else:                                      # a protocol this suite does not know yet
+        raise AssertionError(f"the fuzz suite has no strategy for protocol {name}")
+    bad = {k for k, (tag, _) in spec.items() if tag == "bad"}
+    return name, {k: v for k, (_, v) in spec.items()}, bad
+
+
+# --- what a case must end in ------------------------------------------------------------
+
+def _positive_definite(c: np.ndarray) -> np.ndarray:
+    return (c[..., 0, 0] > 0) & (c[..., 0, 0] * c[..., 1, 1] - c[..., 0, 1] ** 2 > 0)
+
+
+def check_response(r, material, allow_nan_tail: bool = False) -> None:
+    """Invariants of a transient or steady result with a stress."""
+    stress = np.asarray(r.stress)
+    rows = np.isfinite(stress).all(axis=(1, 2))
+    if allow_nan_tail and not rows.all():            # a terminal event: nan after it
+        first = np.argmin(rows)
+        assert not rows[first:].any(), "finite outputs after the terminal event"
+        stress = stress[:first]
+    else:
+        assert rows.all(), "non-finite stress"
+    np.testing.assert_array_equal(stress[:, 0, 1], stress[:, 1, 0])   # symmetric
+    n = stress.shape[0]
+    fields = getattr(r, "fields", {})
+    if isinstance(material, TissueModel):
+        p, a = np.asarray(fields["perimeter"])[:n], np.asarray(fields["fluidity"])[:n]
+        assert np.all(p - material.p0 >= -1e-12 * max(material.p0, 1.0)), "q = p - p0 < 0"
+        assert np.all(a >= -1e-12 * max(np.abs(a).max(), 1e-300)), "fluidity < 0"
+    if "orientation" in fields and not _is_vertex(material):
+        c = np.asarray(fields["orientation"])[:n] + np.eye(2)
+        assert np.all(_positive_definite(c)), "sigma + I not positive definite"
+
+
+def _is_vertex(material) -> bool:
+    return type(material).__name__ == "VertexModel"
+
+
+def check_result(result, proto, material) -> None:
+    """A finite result meeting the invariants, with the outputs the protocol asked for."""
+    cols = result.columns()
+    axis = result[result.axis]
+    assert np.all(np.isfinite(axis)), "non-finite axis"
+    if type(proto).__name__ == "Startup":
+        np.testing.assert_array_equal(result.time, proto.times())
+    if hasattr(result, "stress"):
+        terminal = bool(getattr(proto, "stop_at_threshold", False))
+        check_response(result, material, allow_nan_tail=terminal)
+        if not terminal:
+            for name, col in cols.items():
+                assert np.all(np.isfinite(col)), f"non-finite column {name}"
+    if hasattr(result, "response"):                   # oscillatory: the analysed period
+        check_response(result.response, material)
+        assert np.isfinite(result.storage_modulus) and np.isfinite(result.loss_modulus)
+    if hasattr(result, "results"):                    # sweeps
+        for one in result.results:
+            check_response(one.response, material)
+        for name in ("storage_modulus", "loss_modulus"):
+            assert np.all(np.isfinite(cols[name])), f"non-finite {name}"
+
+
+def check_exception(exc: BaseException, names: set[str], proto_name: str) -> str:
+    """The category of a documented exception; ``AssertionError`` for anything else."""
+    text = str(exc)
+    if isinstance(exc, NotSupported):
+        assert proto_name in text or "support" in text, text
+        return "refused: NotSupported"
+    if isinstance(exc, SolverError):
+        assert proto_name in text and "=" in text, f"SolverError not naming the protocol: {text}"
+        return "numerical limit: SolverError naming the protocol"
+    if isinstance(exc, TypeError | ValueError):
+        named = [n for n in names if n in text]
+        if "supports only simple shear" in text:          # vertex model: planar flows
+            return "refused: ValueError (flow kind)"
+        assert named, f"{type(exc).__name__} names none of {sorted(names)}: {text}"
+        return f"bad input: {type(exc).__name__} naming the parameter"
+    raise AssertionError(f"undocumented {type(exc).__name__}: {text}") from exc
+
+
+def run_case(model_case, proto_case) -> None:
+    kind, mparams, mbad = model_case
+    name, settings_, pbad = proto_case
+    tally(f"model {kind}", f"protocol {name}")
+    if kind == "TissueModel" and isinstance(mparams.get("p0"), float):
+        p0 = mparams["p0"]
+        tally("p0 < p0*" if p0 < P0_STAR else "p0 = p0*" if p0 == P0_STAR else
+              "p0* < p0 < p0**" if p0 < P0_2STAR else "p0 >= p0**")
+    if mbad or pbad:
+        tally("bad input drawn")
+    names = set(mparams) | set(settings_)
+    try:
+        material = build_model(kind, mparams)
+        proto = protocols.get(name)(**settings_)
+    except Exception as exc:                                   # noqa: BLE001
+        category = check_exception(exc, mbad | pbad or names, name)
+        assert mbad or pbad, f"valid settings refused: {exc}"
+        tally(category)
+        return
+    assert not (mbad or pbad), f"bad settings {sorted(mbad | pbad)} accepted"
+    try:
+        with np.errstate(all="ignore"):
+            result = proto.run(material)
+    except Exception as exc:                                   # noqa: BLE001
+        tally(check_exception(exc, names, name))
+        return
+    check_result(result, proto, material)
+    tally("finite result meeting the invariants")
+
+
+@st.composite
+def late_grid(draw):
+    """Output times starting after 0 for a direct ``respond``."""
+    start = draw(log_uniform(1e-6, 1e4))
+    steps = draw(st.lists(log_uniform(1e-6, 1e4), min_size=1, max_size=4))
+    return start + np.concatenate([[0.0], np.cumsum(steps)])
+
+
+def run_late_outputs(model_case, flow_kind: str, rate: float, times: np.ndarray) -> None:
+    """``respond`` at times starting after 0 equals the run from 0 (bit for bit)."""
+    kind, mparams, mbad = model_case
+    tally("respond with outputs after t = 0", f"model {kind}")
+    if mbad:
+        with pytest.raises((TypeError, ValueError)):
+            build_model(kind, mparams)
+        tally("bad input: model parameter refused")
+        return
+    material = build_model(kind, mparams)
+    flow = (rf.Flow.oscillatory_shear(rate, 1.0) if flow_kind == "oscillatory_shear"
+            else rf.Flow.of_kind(flow_kind, rate))
+    try:
+        late = material.respond(flow, times)
+        full = material.respond(flow, np.concatenate([[0.0], times]))
+    except Exception as exc:                                   # noqa: BLE001
+        tally(check_exception(exc, set(mparams) | {"rate", "times"}, kind))
+        return
+    np.testing.assert_array_equal(late.stress, full.stress[1:])
+    check_response(late, material)
+    tally("finite result meeting the invariants")
+
+
+COMMON = dict(deadline=None, database=None,
+              suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much,
+                                     HealthCheck.data_too_large])
+CASES = int(os.environ.get("RHEOFRAME_FUZZ_CASES", "10000"))
+
+
+@settings(max_examples=40, **COMMON)
+@given(model=continuum_model(), proto=protocol())
+def test_fuzz_protocols_on_continuum_models(model, proto):
+    run_case(model, proto)
+
+
+@settings(max_examples=10, **COMMON)
+@given(model=continuum_model(),
+       flow_kind=st.sampled_from(["simple_shear", "planar_extension", "oscillatory_shear"]),
+       rate=log_uniform(1e-6, 1.0), times=late_grid())
+def test_fuzz_outputs_after_zero(model, flow_kind, rate, times):
+    run_late_outputs(model, flow_kind, rate, times)
+
+
+@pytest.mark.fuzz
+@settings(max_examples=CASES, **COMMON)
+@given(data=st.data())
+def test_fuzz_everything(data):
+    """The long run: protocols on every model (1 case in 50 on the vertex model), and
+    direct responds with late outputs (1 in 10)."""
+    pick = data.draw(st.integers(0, 49))
+    if pick == 0:
+        run_case(data.draw(vertex_model()), data.draw(protocol(vertex=True)))
+    elif pick <= 5:
+        run_late_outputs(data.draw(continuum_model()),
+                         data.draw(st.sampled_from(["simple_shear", "planar_extension",
+                                                    "oscillatory_shear"])),
+                         data.draw(log_uniform(1e-6, 1.0)), data.draw(late_grid()))
+    else:
+        run_case(data.draw(continuum_model()), data.draw(protocol()))
