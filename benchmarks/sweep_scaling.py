@@ -11,17 +11,16 @@
    through the two sizes; steps per second as cost per step proportional to N_c), giving the
    CPU-hours of each shipped spec.
 
-Prints tables and saves ``docs/sweep_scaling.png``.  Usage::
+Prints tables and saves ``docs/sweep_scaling.png`` and ``docs/sweep_cost.png``.  Usage::
 
     python benchmarks/sweep_scaling.py                 # both parts (a few minutes)
     python benchmarks/sweep_scaling.py --only scaling --cells 64 --strain 1.0
-    python benchmarks/sweep_scaling.py --only cost --sizes 256 1024
+    python benchmarks/sweep_scaling.py --only cost --sizes 256 1024 --settle 0.5 --window 0.1
 """
 
 from __future__ import annotations
 
 import argparse
-import logging
 import shutil
 import tempfile
 import time
@@ -41,9 +40,10 @@ def _warm(n_cells: int) -> None:
 
 def scaling(cells: int, strain: float, rate: float, tasks: int) -> dict[int, tuple[float, float]]:
     """Wall seconds (sweep only, end to end) of a ``tasks``-task sweep on 1 and 2 workers."""
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     import rheoframe.sweep as rs
+    from rheoframe.sweep.run import local_cluster
 
     p0 = [round(3.6 + 0.05 * i, 2) for i in range(tasks)]
     sweep = rs.Sweep("VertexModel", grid={"p0": p0}, settings={"n_cells": cells},
@@ -52,9 +52,7 @@ def scaling(cells: int, strain: float, rate: float, tasks: int) -> dict[int, tup
     times = {}
     for workers in (1, 2):
         start = time.perf_counter()
-        with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                          host="127.0.0.1", dashboard_address=None,
-                          silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+        with local_cluster(workers) as cluster, Client(cluster) as client:
             client.run(_warm, cells)
             root = Path(tempfile.mkdtemp(prefix="sweep-bench-"))
             try:
@@ -149,33 +147,46 @@ def cost(sizes: list[int], settle: float, window: float) -> dict:
     return {"table": table, "extrapolated": seconds, "totals": totals}
 
 
-def plot(times: dict | None, costs: dict | None, path: Path) -> None:
+def plot_scaling(times: dict, path: Path) -> None:
+    """Bar chart of the sweep wall time against workers, with ideal scaling."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
-    if times:
-        workers = sorted(times)
-        wall = [times[w][0] for w in workers]
-        axes[0].bar([str(w) for w in workers], wall, color="C0", label="measured")
-        axes[0].plot([str(w) for w in workers], [wall[0] / w for w in workers], "k--o",
-                     label="ideal")
-        axes[0].set_xlabel("workers")
-        axes[0].set_ylabel("sweep wall time (s)")
-        axes[0].set_title(f"8-task sweep: speed-up {wall[0] / wall[-1]:.2f}")
-        axes[0].legend()
-    if costs:
-        sizes = sorted({n for n, _ in costs["table"]})
-        for i, (rate, (s_t, _, _)) in enumerate(costs["extrapolated"].items()):
-            measured = [costs["table"][(n, rate)][0] for n in sizes]
-            axes[1].loglog(sizes, measured, "o", color=f"C{i}", label=f"rate {rate:g}")
-            axes[1].loglog([sizes[-1], 4096], [measured[-1], s_t], "--", color=f"C{i}")
-        axes[1].set_xlabel("N_c")
-        axes[1].set_ylabel("steps per unit strain")
-        axes[1].set_title("measured (o), extrapolated (--)")
-        axes[1].legend(fontsize=7)
+    fig, ax = plt.subplots(figsize=(4.2, 3.4))
+    workers = sorted(times)
+    wall = [times[w][0] for w in workers]
+    ax.bar([str(w) for w in workers], wall, color="C0", label="measured")
+    ax.plot([str(w) for w in workers], [wall[0] / w for w in workers], "k--o", label="ideal")
+    ax.set_xlabel("workers")
+    ax.set_ylabel("sweep wall time (s)")
+    ax.set_title(f"vertex sweep: speed-up {wall[0] / wall[-1]:.2f}",
+                 fontsize=9)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_cost(costs: dict, path: Path) -> None:
+    """Steps per unit strain against N_c per rate: measured and extrapolated to 4096."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(4.6, 3.6))
+    sizes = sorted({n for n, _ in costs["table"]})
+    for i, (rate, (s_t, _, _)) in enumerate(costs["extrapolated"].items()):
+        measured = [costs["table"][(n, rate)][0] for n in sizes]
+        ax.loglog(sizes, measured, "o", color=f"C{i}", label=f"rate {rate:g}")
+        ax.loglog([sizes[-1], 4096], [measured[-1], s_t], "--", color=f"C{i}")
+        ax.loglog([4096], [s_t], "s", mfc="none", color=f"C{i}")
+    ax.set_xlabel("N_c")
+    ax.set_ylabel("steps per unit strain")
+    ax.set_title("measured (o), extrapolated to 4096 (--, square)", fontsize=9)
+    ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -190,25 +201,26 @@ def main() -> None:
     parser.add_argument("--tasks", type=int, default=8)
     parser.add_argument("--sizes", type=int, nargs=2, default=[256, 1024],
                         help="the two N_c of the cost measurement")
-    parser.add_argument("--settle", type=float, default=1.0,
+    parser.add_argument("--settle", type=float, default=0.5,
                         help="strain before the cost-measurement window")
-    parser.add_argument("--window", type=float, default=0.2,
+    parser.add_argument("--window", type=float, default=0.1,
                         help="strain window over which steps are counted")
-    parser.add_argument("--out", default=str(ROOT / "docs" / "sweep_scaling.png"))
+    parser.add_argument("--out", default=str(ROOT / "docs"),
+                        help="folder of sweep_scaling.png and sweep_cost.png (default docs/)")
     args = parser.parse_args()
-    times = costs = None
     if args.only in (None, "scaling"):
         print(f"scaling: {args.tasks} startup tasks, N_c = {args.cells}, rate {args.rate:g}, "
               f"strain {args.strain:g}")
         times = scaling(args.cells, args.strain, args.rate, args.tasks)
         print(f"  speed-up 1 -> 2 workers: {times[1][0] / times[2][0]:.2f} (sweep), "
               f"{times[1][1] / times[2][1]:.2f} (with cluster start)\n")
+        plot_scaling(times, Path(args.out) / "sweep_scaling.png")
     if args.only in (None, "cost"):
         print(f"cost: startup at p0 = 3.8, default scheme, one core; steps counted over "
               f"strain {args.settle:g}..{args.settle + args.window:g}")
         costs = cost(args.sizes, args.settle, args.window)
-    plot(times, costs, Path(args.out))
-    print(f"saved {args.out}")
+        plot_cost(costs, Path(args.out) / "sweep_cost.png")
+    print(f"figures in {args.out}")
 
 
 if __name__ == "__main__":

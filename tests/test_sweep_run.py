@@ -82,13 +82,11 @@ def env() -> dict:
 @pytest.fixture(scope="module")
 def cluster():
     """A local cluster of two single-threaded worker processes, shared by the tests here."""
-    import logging
-
-    from distributed import LocalCluster
+    from rheoframe.sweep.run import local_cluster
 
     direct({"p0": 3.8, "seed": 0})                       # warm the compile cache first
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None, silence_logs=logging.ERROR) as local:
+    with local_cluster(2) as local:
+        assert local.scheduler_address.startswith("tcp://127.0.0.1:")
         yield local.scheduler_address
 
 

@@ -22,24 +22,33 @@ from .spec import Sweep
 from .store import Store
 from .task import execute
 
-__all__ = ["run_sweep"]
+__all__ = ["run_sweep", "local_cluster"]
 
 #: Seconds between refreshes of the per-task progress bars.
 POLL_SECONDS = 1.0
 
 
+def local_cluster(workers: int):
+    """A Dask ``LocalCluster`` of ``workers`` single-threaded worker processes, every server
+    on 127.0.0.1 (HTTP endpoints on free ports, no dashboard), quiet logs."""
+    from distributed import LocalCluster
+
+    return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                        host="127.0.0.1", dashboard_address=None,
+                        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                        silence_logs=logging.ERROR)
+
+
 @contextlib.contextmanager
 def _client(workers: int | None, scheduler: str | None):
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     if scheduler is not None:
         with Client(scheduler, timeout=30) as client:
             yield client
         return
     n = os.cpu_count() or 1 if workers is None else workers
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None, silence_logs=logging.ERROR) as cluster, \
-            Client(cluster) as client:
+    with local_cluster(n) as cluster, Client(cluster) as client:
         yield client
 
 
@@ -103,6 +112,7 @@ def run_sweep(
             }
             pending = set(futures)
             bars: dict[str, tqdm] = {}
+            failed = 0
             while pending:
                 try:
                     finished, pending = wait(pending, timeout=POLL_SECONDS,
@@ -117,7 +127,8 @@ def run_sweep(
                         store.write_failure(task.key, task.point, exc)
                         outcome = {"status": "failed"}
                     if outcome["status"] == "failed":
-                        bar.set_postfix(failed=store.status()["failed"], refresh=False)
+                        failed += 1
+                        bar.set_postfix(failed=failed, refresh=False)
                     bar.update(1)
                     if task.key in bars:
                         bars.pop(task.key).close()
