@@ -176,17 +176,20 @@ def plot_cost(costs: dict, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(4.6, 3.6))
+    fig, ax = plt.subplots(figsize=(5.4, 3.6))
     sizes = sorted({n for n, _ in costs["table"]})
     for i, (rate, (s_t, _, _)) in enumerate(costs["extrapolated"].items()):
         measured = [costs["table"][(n, rate)][0] for n in sizes]
         ax.loglog(sizes, measured, "o", color=f"C{i}", label=f"rate {rate:g}")
         ax.loglog([sizes[-1], 4096], [measured[-1], s_t], "--", color=f"C{i}")
         ax.loglog([4096], [s_t], "s", mfc="none", color=f"C{i}")
+    ax.set_xticks([*sizes, 4096], [str(n) for n in [*sizes, 4096]])
+    ax.minorticks_off()
+    ax.set_xlim(sizes[0] / 1.5, 4096 * 1.5)
     ax.set_xlabel("N_c")
     ax.set_ylabel("steps per unit strain")
     ax.set_title("measured (o), extrapolated to 4096 (--, square)", fontsize=9)
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.02, 0.5))
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

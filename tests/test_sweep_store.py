@@ -199,6 +199,11 @@ def test_changed_spec_is_refused_and_extension_keeps_results(tmp_path):
 def test_open_needs_a_store(tmp_path):
     with pytest.raises(FileNotFoundError, match="not a sweep store"):
         rs.open(tmp_path)
+    (tmp_path / "notes.txt").write_text("mine")
+    sweep = rs.Sweep("Maxwell", protocol=STARTUP)
+    with pytest.raises(ValueError, match="non-empty directory without sweep.json"):
+        Store.prepare(tmp_path, sweep)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
 
 
 def test_cli_status_and_exports(maxwell_store, tmp_path, capsys):

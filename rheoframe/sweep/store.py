@@ -129,7 +129,8 @@ class Store:
         Raises
         ------
         ValueError
-            If the store holds a different sweep or was made by another rheoframe version.
+            If the store holds a different sweep or was made by another rheoframe version, or
+            ``root`` is a non-empty directory that is not a store.
         """
         store = cls(root)
         tasks = sweep.tasks()
@@ -148,6 +149,9 @@ class Store:
                 raise ValueError(f"store {store.root} holds a different sweep: {why}. "
                                  "Use a new store, or a spec that extends the stored grid.")
             history = manifest.get("history", []) + [manifest["spec"]]
+        elif store.root.exists() and any(store.root.iterdir()):
+            raise ValueError(f"store {store.root} is a non-empty directory without sweep.json; "
+                             "give a new or empty directory")
         else:
             history = []
         for sub in ("results", "failed", "running", "checkpoints"):
