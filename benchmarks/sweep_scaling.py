@@ -161,9 +161,8 @@ def plot_scaling(times: dict, path: Path) -> None:
     ax.plot([str(w) for w in workers], [wall[0] / w for w in workers], "k--o", label="ideal")
     ax.set_xlabel("workers")
     ax.set_ylabel("sweep wall time (s)")
-    ax.set_title(f"vertex sweep: speed-up {wall[0] / wall[-1]:.2f}",
-                 fontsize=9)
-    ax.legend()
+    ax.set_title(f"vertex sweep: speed-up {wall[0] / wall[-1]:.2f}", fontsize=9)
+    ax.legend(fontsize=8, loc="lower center", framealpha=1.0)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
