@@ -95,6 +95,11 @@ class Store:
     def __repr__(self) -> str:
         return f"Store({str(self.root)!r})"
 
+    @property
+    def path(self) -> Path:
+        """The store directory (same as :attr:`root`)."""
+        return self.root
+
     # -- manifest --------------------------------------------------------------------------
     @property
     def manifest_path(self) -> Path:
