@@ -95,6 +95,11 @@ class Store:
     def __repr__(self) -> str:
         return f"Store({str(self.root)!r})"
 
+    @property
+    def path(self) -> Path:
+        """The store directory (same as :attr:`root`)."""
+        return self.root
+
     # -- manifest --------------------------------------------------------------------------
     @property
     def manifest_path(self) -> Path:
@@ -129,7 +134,8 @@ class Store:
         Raises
         ------
         ValueError
-            If the store holds a different sweep or was made by another rheoframe version.
+            If the store holds a different sweep or was made by another rheoframe version, or
+            ``root`` is a non-empty directory that is not a store.
         """
         store = cls(root)
         tasks = sweep.tasks()
@@ -148,6 +154,9 @@ class Store:
                 raise ValueError(f"store {store.root} holds a different sweep: {why}. "
                                  "Use a new store, or a spec that extends the stored grid.")
             history = manifest.get("history", []) + [manifest["spec"]]
+        elif store.root.exists() and any(store.root.iterdir()):
+            raise ValueError(f"store {store.root} is a non-empty directory without sweep.json; "
+                             "give a new or empty directory")
         else:
             history = []
         for sub in ("results", "failed", "running", "checkpoints"):
