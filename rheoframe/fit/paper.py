@@ -493,7 +493,8 @@ def table(result, rigidity: dict, settings: PaperSettings) -> str:
 
 
 def run_paper(settings: PaperSettings, out: str | Path, *, workers: int | None = None,
-              scheduler: str | None = None, progress: bool = True) -> dict:
+              scheduler: str | None = None, progress: bool = True,
+              retry_failed: bool = False) -> dict:
     """Run the whole loop (resumable: the store under ``out/store`` keeps finished runs).
 
     Returns a summary dict (also written to ``out/paper.json``).
@@ -507,14 +508,21 @@ def run_paper(settings: PaperSettings, out: str | Path, *, workers: int | None =
     clock = time.perf_counter()
     sweep = settings.sweep()
     store_dir = out / "store"
-    sweep.run(store_dir, workers=workers, scheduler=scheduler, progress=progress)
+    sweep.run(store_dir, workers=workers, scheduler=scheduler, progress=progress,
+              retry_failed=retry_failed)
     t_sweep = time.perf_counter() - clock
     store = open_store(store_dir)
     status = store.status()
-    if status["done"] < status["total"]:
-        raise RuntimeError(f"{status['failed']} of {status['total']} vertex runs failed "
-                           f"(see rheoframe sweep status {store_dir}); rerun to retry")
     data = collect(store, settings)
+    missing = [p for p in settings.p0s if round(float(p), 6) not in data["startup"]]
+    if missing:
+        raise ValueError(f"no finished startup run at rate {settings.startup_rate:g} for "
+                         f"p0 = {missing} ({status['failed']} of {status['total']} runs "
+                         f"failed: see 'rheoframe sweep status {store_dir}'; rerun with "
+                         f"--retry-failed to retry them)")
+    if status["failed"]:
+        print(f"rheoframe paper: {status['failed']} of {status['total']} vertex runs failed "
+              f"and are left out (see 'rheoframe sweep status {store_dir}')")
     rigidity = rigidity_transition(data)
     problem, result = fit_continuum(data, settings)
     write_outputs(problem, result, out / "fits")
@@ -560,7 +568,7 @@ def _run(args: argparse.Namespace) -> int:
         changes["joint_p0_star"] = True
     settings = PaperSettings.quick(**changes) if args.quick else PaperSettings(**changes)
     summary = run_paper(settings, args.out, workers=args.workers, scheduler=args.scheduler,
-                        progress=not args.no_progress)
+                        progress=not args.no_progress, retry_failed=args.retry_failed)
     print(Path(args.out, "table.md").read_text(), end="")
     print(f"vertex sweep {summary['sweep_wall_s']:.0f} s, total "
           f"{summary['total_wall_s']:.0f} s; wrote {Path(args.out) / 'parameters.json'}")
@@ -589,6 +597,8 @@ def add_subparser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, help="local Dask workers (default: cores)")
     p.add_argument("--scheduler", help="Dask scheduler address tcp://HOST:PORT")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.add_argument("--retry-failed", action="store_true",
+                   help="rerun vertex runs recorded as failed (default: leave them out)")
     p.add_argument("--out", required=True, help="output directory (holds the store)")
     p.set_defaults(func=_run)
     return p

@@ -146,6 +146,7 @@ class FitProblem:
                              "scatter)")
         self.n_points = sum(d.n_points for d in self.datasets)
         self.failures = 0
+        self._grids = {id(d): d.grid() for d in self.datasets}
         self._check_axes()
 
     # --- layout ------------------------------------------------------------------------
@@ -204,7 +205,8 @@ class FitProblem:
         values = self.values(theta, dataset)
         model_values = {k: v for k, v in values.items() if k not in SCALES}
         material = self.model(**model_values)
-        cols = dataset.grid(x).run(material, solver=self.solver)
+        grid = self._grids.get(id(dataset)) if x is None else None
+        cols = (grid or dataset.grid(x)).run(material, solver=self.solver)
         for name, scale in SCALES.items():
             cols = scale.apply(cols, values.get(name, scale.parameter.default))
         return cols
