@@ -167,3 +167,25 @@ def test_from_store_averages_over_seeds():
     assert np.all(only[0].errors["shear_stress"] >= floor * (1 - 1e-12))
     with pytest.raises(ValueError, match="no finished results match"):
         rff.from_store(_FakeStore(runs), ["shear_stress"], select={"p0": 3.5})
+
+
+def test_default_columns_without_errors_or_not_model_outputs_are_left_out(tmp_path):
+    """All columns by default: those without errors (when others have them) and those the
+    model does not output are dropped, each with a warning naming file and column; named
+    explicitly, a column the model does not output is an error."""
+    frame = _frame().assign(p0=3.7)
+    path = _write(tmp_path, frame, "mixed.csv")
+    with pytest.warns(UserWarning, match=r"mixed\.csv: column\(s\) \['perimeter', 'p0'\] "
+                                         r"have no '<name>_error'"):
+        d = rff.load_dataset(path, "Startup", settings={"rate": 0.1}, fixed={"p0": 3.7})
+    assert list(d.observed) == ["shear_stress"]
+    frame = _frame().drop(columns="shear_stress_error").assign(p0=3.7)
+    path = _write(tmp_path, frame, "extra.csv")
+    d = rff.load_dataset(path, "Startup", settings={"rate": 0.1}, fixed={"p0": 3.7})
+    with pytest.warns(UserWarning, match=r"extra\.csv: column\(s\) \['p0'\] are not outputs"):
+        prob = rff.FitProblem("TissueModel", [d], ["alpha"])
+    assert list(d.observed) == ["shear_stress", "perimeter"] and prob.n_points == 22
+    d = rff.load_dataset(path, "Startup", settings={"rate": 0.1}, fixed={"p0": 3.7},
+                         columns=["shear_stress", "p0"])
+    with pytest.raises(ValueError, match=r"extra\.csv: column\(s\) \['p0'\] are not outputs"):
+        rff.FitProblem("TissueModel", [d], ["alpha"])

@@ -7,6 +7,7 @@ Columns are named like result fields (``shear_stress``, ``perimeter``, ``orienta
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
@@ -80,7 +81,9 @@ def from_frame(frame, protocol: str, *, settings: Mapping | None = None,
     settings, fixed : dict, optional
         Protocol settings the data do not determine; parameters fixed for this data set.
     columns : list of str, optional
-        The columns to fit (default: every column that is not an x column or an error).
+        The columns to fit.  Default: every column that is not an x column or an error;
+        if some of them carry errors, only those (a warning names the others); columns
+        the model does not output are then left out with a warning too.
     x : str, optional
         The x column (default: the first of the protocol's allowed x columns present).
     source : str
@@ -104,8 +107,16 @@ def from_frame(frame, protocol: str, *, settings: Mapping | None = None,
     if len(set(names)) != len(names):
         dup = sorted({c for c in names if names.count(c) > 1})
         raise ValueError(f"{source}: duplicate column name(s) {dup}")
+    explicit = columns is not None
     if columns is None:
         columns = [c for c in names if c not in AXES and not c.endswith("_error")]
+        with_errors = [c for c in columns if c + "_error" in names]
+        if with_errors and len(with_errors) < len(columns):
+            left = [c for c in columns if c not in with_errors]
+            warnings.warn(f"{source}: column(s) {left} have no '<name>_error' column and are "
+                          f"not fitted (the others carry errors); list them in 'columns' "
+                          f"with errors to fit them", stacklevel=2)
+            columns = with_errors
     columns = list(columns)
     for c in columns:
         if c not in names:
@@ -117,7 +128,8 @@ def from_frame(frame, protocol: str, *, settings: Mapping | None = None,
     errors = {c: _numeric(frame, c + "_error", source) for c in columns
               if c + "_error" in names}
     return Dataset(protocol, x, _numeric(frame, x, source), observed, errors,
-                   dict(settings or {}), dict(fixed or {}), source, label)
+                   dict(settings or {}), dict(fixed or {}), source, label,
+                   explicit_columns=explicit)
 
 
 def load_dataset(path: str | Path, protocol: str, *, sheet: str | int | None = None,

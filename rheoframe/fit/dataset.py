@@ -56,6 +56,10 @@ class Dataset:
         Where the data came from (a file name); quoted in every error message.
     label : str, optional
         Short name for figures and output files (default: derived from the source).
+    explicit_columns : bool
+        The observed columns were chosen by the user (a column the model does not output
+        is then an error); if False (all columns of a file) such columns are dropped with
+        a warning.
     """
 
     protocol: str
@@ -67,6 +71,7 @@ class Dataset:
     fixed: dict[str, float] = field(default_factory=dict)
     source: str = "data"
     label: str | None = None
+    explicit_columns: bool = True
 
     def __post_init__(self) -> None:
         protocol_class(self.protocol)

@@ -20,6 +20,7 @@ forward differences (``jacobian="2-point"``).
 from __future__ import annotations
 
 import importlib
+import warnings
 from collections.abc import Iterable, Mapping, Sequence
 
 import numpy as np
@@ -216,6 +217,15 @@ class FitProblem:
             cols = self.predict(self.theta0, d)
             d.grid().check_axis(cols, d.source)
             missing = [c for c in d.observed if c not in cols]
+            if missing and not d.explicit_columns and len(missing) < len(d.observed):
+                warnings.warn(f"{d.source}: column(s) {missing} are not outputs of "
+                              f"{self.model.__name__} under {d.protocol} and are not "
+                              f"fitted", stacklevel=3)
+                for c in missing:
+                    d.observed.pop(c)
+                    d.errors.pop(c, None)
+                self.n_points = sum(ds.n_points for ds in self.datasets)
+                continue
             if missing:
                 raise ValueError(f"{d.source}: column(s) {missing} are not outputs of "
                                  f"{self.model.__name__} under {d.protocol}; outputs: "
