@@ -20,6 +20,7 @@ forward differences (``jacobian="2-point"``).
 from __future__ import annotations
 
 import importlib
+import warnings
 from collections.abc import Iterable, Mapping, Sequence
 
 import numpy as np
@@ -146,6 +147,7 @@ class FitProblem:
                              "scatter)")
         self.n_points = sum(d.n_points for d in self.datasets)
         self.failures = 0
+        self._grids = {id(d): d.grid() for d in self.datasets}
         self._check_axes()
 
     # --- layout ------------------------------------------------------------------------
@@ -204,7 +206,8 @@ class FitProblem:
         values = self.values(theta, dataset)
         model_values = {k: v for k, v in values.items() if k not in SCALES}
         material = self.model(**model_values)
-        cols = dataset.grid(x).run(material, solver=self.solver)
+        grid = self._grids.get(id(dataset)) if x is None else None
+        cols = (grid or dataset.grid(x)).run(material, solver=self.solver)
         for name, scale in SCALES.items():
             cols = scale.apply(cols, values.get(name, scale.parameter.default))
         return cols
@@ -214,6 +217,15 @@ class FitProblem:
             cols = self.predict(self.theta0, d)
             d.grid().check_axis(cols, d.source)
             missing = [c for c in d.observed if c not in cols]
+            if missing and not d.explicit_columns and len(missing) < len(d.observed):
+                warnings.warn(f"{d.source}: column(s) {missing} are not outputs of "
+                              f"{self.model.__name__} under {d.protocol} and are not "
+                              f"fitted", stacklevel=3)
+                for c in missing:
+                    d.observed.pop(c)
+                    d.errors.pop(c, None)
+                self.n_points = sum(ds.n_points for ds in self.datasets)
+                continue
             if missing:
                 raise ValueError(f"{d.source}: column(s) {missing} are not outputs of "
                                  f"{self.model.__name__} under {d.protocol}; outputs: "
