@@ -90,12 +90,14 @@ def cluster():
         yield local.scheduler_address
 
 
-def test_local_cluster_sweep_equals_direct_runs(tmp_path, cluster):
+def test_local_cluster_sweep_equals_direct_runs(tmp_path, cluster, capsys):
     points = [{"p0": p, "seed": s} for p in (3.7, 3.9) for s in (0, 1)]
     references = [direct(p) for p in points]
     sweep = rs.Sweep.from_file(vertex_spec(tmp_path / "s.toml", [3.7, 3.9], [0, 1]))
-    store = sweep.run(tmp_path / "store", scheduler=cluster, progress=False)
+    store = sweep.run(tmp_path / "store", scheduler=cluster, progress=True)
     assert store.status()["done"] == 4
+    err = capsys.readouterr().err                        # the tqdm bars (per task as well)
+    assert "sweep: 100%" in err and "4/4" in err
     results = list(rs.open(store.root).results())
     assert [p for p, _ in results] == points
     for (_, stored), reference in zip(results, references, strict=True):
