@@ -135,8 +135,9 @@ def test_rest_state_transition_error():
     assert est["error"] == pytest.approx(0.004 / np.sqrt(4), rel=1e-6)
 
 
+@pytest.mark.slow
 def test_paper_end_to_end_tiny(tmp_path):
-    """The whole loop through the sweep engine at toy size; rerunning recomputes nothing."""
+    """The whole loop through the sweep engine and the CLI at toy size."""
     pytest.importorskip("rheoframe.sweep")
     from rheoframe.cli import main
 
