@@ -13,7 +13,8 @@ import rheoframe.fit as rff
 def _frame(n=11):
     x = np.linspace(0.0, 2.0, n)
     return pd.DataFrame({"strain": x, "time": x / 0.1, "shear_stress": 0.5 * x,
-                         "shear_stress_error": np.full(n, 0.01), "perimeter": 3.9 + 0 * x})
+                         "shear_stress_error": np.full(n, 0.01), "perimeter": 3.9 + 0 * x,
+                         "perimeter_error": np.full(n, 0.002)})
 
 
 @pytest.mark.parametrize("suffix", [".csv", ".tsv", ".txt", ".xlsx"])
@@ -27,7 +28,7 @@ def test_file_formats_round_trip(tmp_path, suffix):
     d = rff.load_dataset(path, "Startup", settings={"rate": 0.1}, fixed={"p0": 3.7})
     assert d.x_name == "strain" and d.label == "startup"
     assert list(d.observed) == ["shear_stress", "perimeter"]     # time is an axis
-    assert list(d.errors) == ["shear_stress"]
+    assert list(d.errors) == ["shear_stress", "perimeter"]
     np.testing.assert_allclose(d.observed["shear_stress"], frame["shear_stress"], rtol=1e-14)
 
 
@@ -173,13 +174,13 @@ def test_default_columns_without_errors_or_not_model_outputs_are_left_out(tmp_pa
     """All columns by default: those without errors (when others have them) and those the
     model does not output are dropped, each with a warning naming file and column; named
     explicitly, a column the model does not output is an error."""
-    frame = _frame().assign(p0=3.7)
+    frame = _frame().drop(columns="perimeter_error").assign(p0=3.7)
     path = _write(tmp_path, frame, "mixed.csv")
     with pytest.warns(UserWarning, match=r"mixed\.csv: column\(s\) \['perimeter', 'p0'\] "
                                          r"have no '<name>_error'"):
         d = rff.load_dataset(path, "Startup", settings={"rate": 0.1}, fixed={"p0": 3.7})
     assert list(d.observed) == ["shear_stress"]
-    frame = _frame().drop(columns="shear_stress_error").assign(p0=3.7)
+    frame = _frame().drop(columns=["shear_stress_error", "perimeter_error"]).assign(p0=3.7)
     path = _write(tmp_path, frame, "extra.csv")
     d = rff.load_dataset(path, "Startup", settings={"rate": 0.1}, fixed={"p0": 3.7})
     with pytest.warns(UserWarning, match=r"extra\.csv: column\(s\) \['p0'\] are not outputs"):
