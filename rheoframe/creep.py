@@ -159,8 +159,8 @@ def _branch_root(g, g0: float, sign: float, scale: float, max_rate: float) -> fl
             return sign * brentq(lambda x: g(sign * x), x0, x1, xtol=1e-300, rtol=1e-15)
         slope = (f1 - f0) / (x1 - x0)
         step = -f1 / slope if slope != 0 else np.inf
-        x_new = x1 + step if 0 < step < np.inf else 2 * x1
-        if x_new > max_rate:
+        x_new: float | None = x1 + step if 0 < step < np.inf else 2 * x1
+        if x_new > max_rate:  # type: ignore[operator]  # not None here
             x_new = max_rate if x1 < max_rate else None
         if x_new is None:
             return None

@@ -122,6 +122,7 @@ def derive(model_cls, shape, clock: str = "strain", zero: frozenset = frozenset(
                          f"got {waveform!r}")
     par_names = tuple(model_cls._parameter_specs)
     par = SimpleNamespace(**{k: sp.Symbol(k, real=True) for k in par_names})
+    extra: tuple[sp.Expr, ...]
     if clock == "strain":
         rate, extra = RATE, (RATE,)
     elif waveform == "constant":
@@ -159,7 +160,7 @@ def derive(model_cls, shape, clock: str = "strain", zero: frozenset = frozenset(
         spec = model_cls._field_specs.get(v.field)
         if isinstance(spec, SymmetricTensor):
             rate_of_change = sp.Matrix(law[v.field]) + convective_terms(state[v.field], kin.L)
-            i, j = COMPONENTS[v.component]
+            i, j = COMPONENTS[v.component]  # type: ignore[index]  # tensors have components
             value = rate_of_change[i, j]
         else:
             value = law[v.field] / RATE ** v.rate_power

@@ -104,7 +104,8 @@ def solver_events(found: tuple[Crossing, ...], system, layout, c: np.ndarray,
     for crossing in found:
         expr = crossing.expression
         if expr == "shear_stress" and crossing.direction == "up":
-            out.append(Event(crossing.level, crossing.terminal, 1, None, crossing.name))
+            out.append(Event(crossing.level, crossing.terminal, 1, None,
+                             str(crossing.name)))   # named in __post_init__
             continue
         if isinstance(expr, str) and expr not in known:
             raise ValueError(f"event expression {expr!r} is not a field, component or stress "
@@ -128,5 +129,5 @@ def solver_events(found: tuple[Crossing, ...], system, layout, c: np.ndarray,
             return state[field][{"xx": (0, 0), "xy": (0, 1), "yy": (1, 1)}[comp]]
 
         out.append(Event(crossing.level, crossing.terminal, DIRECTIONS[crossing.direction],
-                         function, crossing.name))
+                         function, str(crossing.name)))
     return out

@@ -25,6 +25,7 @@ import argparse
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -233,7 +234,10 @@ def protocol_data() -> list[Panel]:
     panels = []
     # creep below and above the yield stress: colour = p0, line style = S0
     dashes = {0.5: ":", 1.1: "--", 2.0: "-"}
-    cols, p0s, styles, labels = {}, {}, {}, {}
+    cols: dict[str, Any] = {}
+    p0s: dict[str, float] = {}
+    styles: dict[str, str] = {}
+    labels: dict[str, str] = {}
     for p0 in PROTOCOL_P0:
         model = TissueModel(p0=p0)
         for fraction, dash in dashes.items():
@@ -303,7 +307,7 @@ def protocol_data() -> list[Panel]:
                         xlabel=r"strain $\gamma$ (dimensionless)", ylabel=STRESS,
                         **_curves("strain", loops[0].strain, PROTOCOL_P0,
                                   [r.shear_stress for r in loops])))
-    amplitudes = np.logspace(-2, 0.5, 12)
+    amplitudes = np.logspace(-2, 0.5, 12)  # type: ignore[assignment]
     sweeps = [AmplitudeSweep(amplitudes, frequency=1.0).run(m) for m in models]
     cols, p0s, styles, labels = {"amplitude": amplitudes}, {}, {}, {}
     for m, sw in zip(models, sweeps, strict=True):

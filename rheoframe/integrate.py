@@ -103,7 +103,7 @@ def system_for(model, flow: Flow, state: dict, clock: str | None = None):
 def layout_for(model_cls: type | None, system) -> StateLayout:
     """The :class:`~rheoframe.layout.StateLayout` of a compiled system of ``model_cls``
     (``None``: a layout that only packs, knowing no fields beyond the system's)."""
-    specs = {} if model_cls is None else model_cls._field_specs
+    specs = {} if model_cls is None else model_cls._field_specs  # type: ignore[attr-defined]
     ranks = {name: spec.rank for name, spec in specs.items()}
     return LAYOUTS.get((model_cls, system.key),
                        lambda: StateLayout.of(system.variables, ranks))

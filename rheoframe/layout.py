@@ -75,7 +75,7 @@ class StateLayout:
             elif v.component is not None:
                 y[k] = np.asarray(state[v.field])[COMPONENTS[v.component]]
             else:
-                ref = parameters[v.reference] if v.reference else 0.0
+                ref = parameters[v.reference] if v.reference else 0.0  # type: ignore[index]
                 y[k] = (float(state[v.field]) - ref) / rate ** v.rate_power
         return y
 
@@ -99,7 +99,7 @@ class StateLayout:
                 i, j = COMPONENTS[v.component]
                 fields[v.field][:, i, j] = Y2[:, k]
             else:
-                ref = parameters[v.reference] if v.reference else 0.0
+                ref = parameters[v.reference] if v.reference else 0.0  # type: ignore[index]
                 fields[v.field] = ref + rate ** v.rate_power * Y2[:, k]
         for name, rank in self.ranks.items():
             if rank == 2:

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from abc import abstractmethod
 from types import SimpleNamespace
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -43,10 +44,12 @@ class ConstitutiveModel(Material):
     """
 
     capabilities = Capabilities(restart=True, instantaneous_step=True, stress_control=True)
+    _parameter_specs: ClassVar[dict[str, Parameter]]        # set for each subclass
+    _field_specs: ClassVar[dict[str, Scalar | SymmetricTensor]]
 
     def __init_subclass__(cls, **kwargs) -> None:
         super().__init_subclass__(**kwargs)
-        members = {}
+        members: dict[str, Any] = {}
         for klass in reversed(cls.__mro__):
             members.update(vars(klass))
         cls._parameter_specs = {k: v for k, v in members.items() if isinstance(v, Parameter)}
@@ -197,7 +200,8 @@ class ConstitutiveModel(Material):
         return integrate(self, flow, times, solver=solver, initial=initial, events=events,
                          stop_at_event=stop_at_event)
 
-    def steady_states(self, kind: str, rates, *, method: str = "auto", solver=None):
+    def steady_states(  # type: ignore[override]
+            self, kind: str, rates, *, method: str = "auto", solver=None):
         """Steady states under a steady flow of type ``kind`` at each of ``rates``.
 
         Parameters

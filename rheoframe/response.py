@@ -118,7 +118,7 @@ class Result:
         arrays["header"] = np.frombuffer(
             json.dumps(header, default=_json_default).encode(), dtype=np.uint8)
         with open(path, "wb") as fh:
-            np.savez_compressed(fh, **arrays)
+            np.savez_compressed(fh, **arrays)  # type: ignore[arg-type]
         return path
 
     def plot(self, y: str = "shear_stress", x: str | None = None, ax=None, **kwargs):
@@ -254,8 +254,8 @@ class Response(_StressResult):
         The protocol's ``to_dict()``, where a protocol made it.
     """
 
-    time: np.ndarray = None
-    strain: np.ndarray = None
+    time: np.ndarray = None  # type: ignore[assignment]  # set by every constructor
+    strain: np.ndarray = None  # type: ignore[assignment]
 
     axis: ClassVar[str] = "time"
     _axes: ClassVar[tuple[str, ...]] = ("strain", "time")
@@ -278,7 +278,7 @@ class FlowCurveResponse(_StressResult):
         As in :class:`Response`, one entry per rate.
     """
 
-    rate: np.ndarray = None
+    rate: np.ndarray = None  # type: ignore[assignment]  # set by every constructor
 
     axis: ClassVar[str] = "rate"
     _axes: ClassVar[tuple[str, ...]] = ("rate",)

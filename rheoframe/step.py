@@ -100,7 +100,7 @@ def step_system(model_cls: type, shape: tuple = SIMPLE_SHEAR) -> StepSystem:
                       tuple(module.RHS), function)
 
 
-def _limit_source(model_cls: type, shape: tuple) -> str:
+def _limit_source(model_cls: type[ConstitutiveModel], shape: tuple) -> str:
     """Derive the limit with sympy and print it as a numpy module (written to the cache)."""
     import sympy as sp
     from sympy.printing.numpy import NumPyPrinter

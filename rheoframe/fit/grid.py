@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import inspect
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -87,7 +88,7 @@ class ProtocolGrid:
     settings: dict
     x_name: str
     x: np.ndarray
-    protocol: object = field(init=False)
+    protocol: Any = field(init=False)
     index: np.ndarray | None = field(init=False, default=None)
 
     def __post_init__(self) -> None:

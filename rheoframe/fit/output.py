@@ -43,9 +43,10 @@ def _slug(label: str) -> str:
 
 
 def _labels(problem: FitProblem) -> list[str]:
-    out, seen = [], {}
+    out: list[str] = []
+    seen: dict[str, int] = {}
     for d in problem.datasets:
-        s = _slug(d.label)
+        s = _slug(str(d.label))   # labelled on load
         seen[s] = seen.get(s, 0) + 1
         out.append(s if seen[s] == 1 else f"{s}_{seen[s]}")
     return out

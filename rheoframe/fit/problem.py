@@ -209,7 +209,7 @@ class FitProblem:
         grid = self._grids.get(id(dataset)) if x is None else None
         cols = (grid or dataset.grid(x)).run(material, solver=self.solver)
         for name, scale in SCALES.items():
-            cols = scale.apply(cols, values.get(name, scale.parameter.default))
+            cols = scale.apply(cols, values.get(name, scale.parameter.default))  # type: ignore[arg-type]
         return cols
 
     def _check_axes(self) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -70,7 +71,9 @@ def fit(problem: FitProblem, *, starts: int = 1, seed: int = 0, max_nfev: int | 
     problem.failures = 0
     jac = "2-point" if problem.jacobian_method == "2-point" else (
         lambda theta: problem.jacobian(theta))
-    best, costs, nfev = None, [], 0
+    best: Any = None
+    costs: list[float] = []
+    nfev = 0
     for theta in start_points(problem, starts, seed):
         sol = least_squares(problem.residuals, theta, jac=jac,
                             bounds=(problem.lower, problem.upper), x_scale="jac",

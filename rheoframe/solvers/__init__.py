@@ -76,7 +76,8 @@ class Event:
         """``g(clock, y) - level`` for ``system`` and parameter vector ``c``."""
         if self.function is None:
             return lambda s, y: system.shear_stress(np.ascontiguousarray(y), c) - self.level
-        return lambda s, y: float(self.function(s, y)) - self.level
+        function = self.function
+        return lambda s, y: float(function(s, y)) - self.level
 
     def crossed(self, g0: float, g1: float) -> bool:
         """Whether ``g`` went from ``g0`` to ``g1`` through 0 in this event's direction."""
@@ -180,7 +181,7 @@ def _atol_vector(atol, labels) -> np.ndarray:
             raise ValueError(f"atol names unknown variables {sorted(unknown)}; "
                              f"variables are {labels}")
         default = atol.get("default", 1e-14)
-        return np.array([float(atol.get(k, default)) for k in labels])
+        return np.array([float(atol.get(k, default)) for k in labels])  # type: ignore[arg-type]
     return np.full(len(labels), float(atol))
 
 
@@ -367,12 +368,12 @@ class Scipy(Solver):
         for g, event in events:
             def handler(s, y, g=g):
                 return g(s, y)
-            handler.direction = float(event.direction)
-            handler.terminal = event.terminal
+            handler.direction = float(event.direction)  # type: ignore[attr-defined]
+            handler.terminal = event.terminal  # type: ignore[attr-defined]
             handlers.append(handler)
         options = {"jac": jac} if jac is not None and self.method in ("Radau", "BDF",
                                                                        "LSODA") else {}
-        tol = float(self.atol) if atol is None else atol
+        tol = float(self.atol) if atol is None else atol  # type: ignore[arg-type]
         inner = _jump_vector(jumps)
         inner = inner[(inner > s_out[0]) & (inner < s_out[-1])]
         edges = np.concatenate([[s_out[0]], inner, [s_out[-1]]])

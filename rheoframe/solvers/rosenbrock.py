@@ -384,6 +384,7 @@ def kernel_source() -> str:
     module's ``rhs``, ``jacobian`` and ``shear_stress`` as globals (AST rewrite)."""
     tree = ast.parse(inspect.getsource(rosenbrock_kernel))
     fn = tree.body[0]
+    assert isinstance(fn, ast.FunctionDef)
     fn.name = "rosenbrock"
     fn.args.args = fn.args.args[3:]
     fn.body = fn.body[1:]                       # drop the docstring

@@ -92,20 +92,20 @@ def run_sweep(
     if not checkpoint_interval > 0:
         raise ValueError(f"checkpoint_interval = {checkpoint_interval!r} must be > 0")
     tasks = sweep.validate()
-    store = Store.prepare(store, sweep)
+    opened = Store.prepare(store, sweep)
     todo = [t for t in tasks
-            if not store.is_done(t.key) and (retry_failed or not store.is_failed(t.key))]
+            if not opened.is_done(t.key) and (retry_failed or not opened.is_failed(t.key))]
     bar = tqdm(total=len(tasks), initial=len(tasks) - len(todo), disable=not progress,
                desc="sweep", unit="task")
     with bar:
         if not todo:
-            return store
+            return opened
         from distributed import wait
 
         token = uuid.uuid4().hex[:8]          # this run's Dask keys: never another run's results
         with _client(workers, scheduler) as client:
             futures = {
-                client.submit(execute, task, str(store.root), key=f"sweep-{token}-{task.key}",
+                client.submit(execute, task, str(opened.root), key=f"sweep-{token}-{task.key}",
                               checkpoint_interval=checkpoint_interval,
                               numba_threads=numba_threads): task
                 for task in todo
@@ -124,7 +124,7 @@ def run_sweep(
                     try:
                         outcome = future.result()
                     except Exception as exc:             # e.g. KilledWorker, lost scheduler
-                        store.write_failure(task.key, task.point, exc)
+                        opened.write_failure(task.key, task.point, exc)
                         outcome = {"status": "failed"}
                     if outcome["status"] == "failed":
                         failed += 1
@@ -133,10 +133,10 @@ def run_sweep(
                     if task.key in bars:
                         bars.pop(task.key).close()
                 if progress:
-                    _task_bars(store, bars)
+                    _task_bars(opened, bars)
             for b in bars.values():
                 b.close()
-    return store
+    return opened
 
 
 def _task_bars(store: Store, bars: dict) -> None:

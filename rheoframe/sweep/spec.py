@@ -246,7 +246,8 @@ class Sweep:
 
     def to_dict(self) -> dict:
         """The spec as plain data; ``Sweep.from_dict(s.to_dict()) == s``."""
-        grid = {k: v for k, v in self.grid.items() if not k.startswith(_PROTOCOL_AXIS)}
+        grid: dict[str, Any] = {k: v for k, v in self.grid.items()
+                                if not k.startswith(_PROTOCOL_AXIS)}
         nested = {k[len(_PROTOCOL_AXIS):]: v for k, v in self.grid.items()
                   if k.startswith(_PROTOCOL_AXIS)}
         if nested:
