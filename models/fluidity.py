@@ -30,6 +30,7 @@ class FluidityMaxwell(ConstitutiveModel):
 
     @staticmethod
     def evolution(state, par, kin):
+        """Evolution: ``sigma`` relaxed at the fluidity ``a``, ``a`` driven to ``f(gd)``."""
         return {
             "orientation": 2 * kin.D - state.fluidity * state.orientation,
             "fluidity": kin.rate * (fluidity_drive(kin.rate, par.beta, par.tau0) - state.fluidity),
@@ -37,9 +38,11 @@ class FluidityMaxwell(ConstitutiveModel):
 
     @staticmethod
     def stress(state, par):
+        """Stress ``G sigma``."""
         return par.modulus * state.orientation
 
     def rest_state(self):
+        """Rest state: no orientation, zero fluidity."""
         return {"orientation": np.zeros((2, 2)), "fluidity": 0.0}
 
     def closed_form_steady(self, kind: str, rates: np.ndarray):

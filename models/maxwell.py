@@ -24,13 +24,16 @@ class Maxwell(ConstitutiveModel):
 
     @staticmethod
     def evolution(state, par, kin):
+        """Upper-convected Maxwell law ``sigma^nabla = 2 D - sigma / lambda``."""
         return {"orientation": 2 * kin.D - state.orientation / par.relaxation_time}
 
     @staticmethod
     def stress(state, par):
+        """Stress ``G sigma``."""
         return par.modulus * state.orientation
 
     def rest_state(self):
+        """Rest state: no orientation."""
         return {"orientation": np.zeros((2, 2))}
 
     def closed_form_steady(self, kind: str, rates: np.ndarray):

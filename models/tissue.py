@@ -43,6 +43,7 @@ class TissueModel(ConstitutiveModel):
 
     @staticmethod
     def evolution(state, par, kin):
+        """Evolution laws of ``p``, ``sigma`` and ``a`` (see the module docstring)."""
         p, sigma, a = state.perimeter, state.orientation, state.fluidity
         target = par.p0_star + par.alpha * double_dot(sigma, sigma)
         return {
@@ -53,6 +54,7 @@ class TissueModel(ConstitutiveModel):
 
     @staticmethod
     def stress(state, par):
+        """Stress ``Sigma = C (p - p0) dev(sigma)``."""
         return par.C * (state.perimeter - par.p0) * deviator(state.orientation)
 
     def rest_state(self):
@@ -62,7 +64,8 @@ class TissueModel(ConstitutiveModel):
 
     def check_initial(self, state: dict) -> None:
         """``p >= min(p0, p0*)`` (below it ``p`` runs away in finite time), ``a >= 0``,
-        ``sigma + I`` positive definite."""
+        ``sigma + I`` positive definite.
+        """
         p_min = min(self.p0, self.p0_star)
         if state["perimeter"] < p_min:
             raise ValueError(f"initial perimeter = {state['perimeter']:g} is below "
@@ -80,7 +83,8 @@ class TissueModel(ConstitutiveModel):
     @property
     def yield_stress(self) -> float:
         """Dynamic yield stress ``C (p0** - p0) / beta`` for ``p0 < p0**``, else 0, with
-        ``p0** = p0* + alpha (2/beta^2 + 4/beta^4)``."""
+        ``p0** = p0* + alpha (2/beta^2 + 4/beta^4)``.
+        """
         p0_2star = self.p0_star + self.alpha * (2 / self.beta**2 + 4 / self.beta**4)
         return self.C * max(p0_2star - self.p0, 0.0) / self.beta
 

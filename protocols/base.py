@@ -137,7 +137,8 @@ class Protocol(ABC):
     def failures(self, material, where: str = "") -> Iterator[None]:
         """Re-raise a ``SolverError``/``ValueError`` from inside a run with this protocol, its
         settings, the material and ``where`` (the phase) in front of the message; the type is
-        kept, so callers catch what the material raised."""
+        kept, so callers catch what the material raised.
+        """
         try:
             yield
         except (SolverError, ValueError) as exc:

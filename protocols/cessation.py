@@ -82,7 +82,8 @@ class Cessation(Protocol):
 
     def _run_history(self, material, **options) -> Response:
         """Shear and relaxation as one piecewise flow, for materials that cannot restart
-        from a state (simulations); needs a finite ``strain_before``."""
+        from a state (simulations); needs a finite ``strain_before``.
+        """
         if self.steady:
             raise ValueError(f"{type(material).__name__} cannot start from a steady state: "
                              f"give a finite strain_before")

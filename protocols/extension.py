@@ -88,6 +88,7 @@ class PlanarExtension(Protocol):
 
     @property
     def flow(self) -> Flow:
+        """The planar extension flow at ``rate``."""
         return Flow.planar_extension(self.rate)
 
     def times(self) -> np.ndarray:
@@ -128,7 +129,8 @@ class PlanarExtension(Protocol):
 
     def _time_reached(self, material, times: np.ndarray, options: dict) -> float:
         """The last output time up to which ``material`` responds with a finite stress
-        (bisection over the outputs; only on the failure path)."""
+        (bisection over the outputs; only on the failure path).
+        """
         good, bad = 1, times.size          # respond(times[:good]) succeeds, [:bad] does not
         while bad - good > 1:
             mid = (good + bad) // 2

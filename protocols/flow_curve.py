@@ -56,7 +56,8 @@ class FlowCurve(Protocol):
 
     def run(self, material, **options) -> FlowCurveResponse:
         """Steady states of ``material``, one row per rate; ``options`` (merged over
-        ``self.options``) go to ``material.steady_states``."""
+        ``self.options``) go to ``material.steady_states``.
+        """
         check_material(self, material)
         options = {**self.options, **options}
         with self.failures(material), np.errstate(over="ignore", invalid="ignore"):

@@ -114,34 +114,42 @@ class OscillatoryResult(Result):
 
     @property
     def parameters(self) -> dict[str, float]:
+        """Model parameters of the run."""
         return self.response.parameters
 
     @property
     def model(self) -> str:
+        """Model class name."""
         return self.response.model
 
     @property
     def info(self) -> dict:
+        """Run information of the analysed period's response."""
         return self.response.info
 
     @property
     def time(self) -> np.ndarray:
+        """Times of the analysed period, shape ``(n,)``."""
         return self.response.time
 
     @property
     def strain(self) -> np.ndarray:
+        """Strain over the analysed period, shape ``(n,)``."""
         return self.response.strain
 
     @property
     def shear_stress(self) -> np.ndarray:
+        """Shear stress over the analysed period, shape ``(n,)``."""
         return self.response.shear_stress
 
     @property
     def storage_modulus(self) -> float:
+        """First-harmonic storage modulus ``G'`` (stress units)."""
         return self.analysis.storage_modulus
 
     @property
     def loss_modulus(self) -> float:
+        """First-harmonic loss modulus ``G''`` (stress units)."""
         return self.analysis.loss_modulus
 
     def summary(self) -> dict[str, float]:
@@ -149,6 +157,7 @@ class OscillatoryResult(Result):
         return _summary(self.analysis)
 
     def columns(self) -> dict[str, np.ndarray]:
+        """Named columns: the period's time series, then the scalar moduli (see Notes)."""
         cols = self.response.columns()
         n = self.response.time.size
         cols.update({k: np.full(n, v) for k, v in self.summary().items()})
@@ -212,16 +221,19 @@ class Oscillatory(Protocol):
 
     @property
     def flow(self) -> Flow:
+        """The oscillatory shear flow ``gamma(t) = amplitude sin(frequency t)``."""
         return Flow.oscillatory_shear(self.amplitude, self.frequency)
 
     @property
     def period(self) -> float:
+        """Period ``2 pi / frequency``, in time units."""
         return 2 * np.pi / self.frequency
 
     def _period(self, material, state, k: int, n: int, options: dict,
                 span: float = 1.0) -> Response:
         """Period ``k`` (or its first ``span`` fraction) from ``state``: the flow is periodic,
-        so it is integrated from ``t = 0`` and reported from ``t = k T``."""
+        so it is integrated from ``t = 0`` and reported from ``t = k T``.
+        """
         times = span * self.period * np.linspace(0.0, 1.0, n)
         where = f"period {k} (t = {k * self.period:.6g} to {(k + span) * self.period:.6g})"
         with self.failures(material, where):
@@ -310,7 +322,8 @@ class Oscillatory(Protocol):
 
     def _run_once(self, material, options: dict) -> OscillatoryResult:
         """For materials that cannot restart from a given state (simulations): one run of
-        ``cycles`` periods; the last is analysed and compared with the one before."""
+        ``cycles`` periods; the last is analysed and compared with the one before.
+        """
         if self.cycles < 2:
             raise ValueError(f"cycles = {self.cycles} must be >= 2 to check periodicity in a "
                              f"single run ({type(material).__name__} cannot restart)")
@@ -392,14 +405,17 @@ class SweepResult(Result):
 
     @property
     def parameters(self) -> dict[str, float]:
+        """Model parameters (those of the first point)."""
         return self.results[0].parameters
 
     @property
     def model(self) -> str:
+        """Model class name."""
         return self.results[0].model
 
     @property
     def info(self) -> dict:
+        """Periods integrated and periodicity reached, per point."""
         return {"periods": [r.periods for r in self.results],
                 "periodicity": [r.periodicity for r in self.results]}
 
@@ -410,10 +426,12 @@ class SweepResult(Result):
 
     @property
     def storage_modulus(self) -> np.ndarray:
+        """Storage modulus ``G'`` per point, shape ``(n,)`` (stress units)."""
         return np.array([r.analysis.storage_modulus for r in self.results])
 
     @property
     def loss_modulus(self) -> np.ndarray:
+        """Loss modulus ``G''`` per point, shape ``(n,)`` (stress units)."""
         return np.array([r.analysis.loss_modulus for r in self.results])
 
     def columns(self) -> dict[str, np.ndarray]:

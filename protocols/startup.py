@@ -53,6 +53,7 @@ class Startup(Protocol):
              "threshold": Real(optional=True), "stop_at_threshold": Flag()}
 
     def check(self) -> None:
+        """Check the settings together: ``stop_at_threshold`` needs a ``threshold``."""
         if self.stop_at_threshold and self.threshold is None:
             raise ValueError("stop_at_threshold needs a threshold")
 

@@ -121,7 +121,8 @@ class StepStrain(Protocol):
 
     def _run_history(self, material, **options) -> Response:
         """Ramp and relaxation as one piecewise flow, for materials that cannot restart
-        from a state (simulations)."""
+        from a state (simulations).
+        """
         history = FlowHistory((Flow.simple_shear(self.amplitude / self.ramp_time),
                                Flow.simple_shear(0.0)), (self.ramp_time, np.inf))
         times = self.ramp_time + self.times()

@@ -128,7 +128,8 @@ def environment_digest() -> str:
 @functools.cache
 def _library_version(top: str) -> str:
     """The installed version of distribution ``top`` (from its metadata, so the same whether
-    or not it is imported yet), else its ``__version__``."""
+    or not it is imported yet), else its ``__version__``.
+    """
     from importlib import metadata
 
     try:
@@ -147,7 +148,8 @@ def _library_dirs() -> tuple[str, ...]:
 
 def _origin(module_name: str | None) -> str:
     """``"framework"`` (rheoframe, hashed as source), ``"library"`` (an installed package or
-    the standard library, hashed by version) or ``"user"`` (hashed by value)."""
+    the standard library, hashed by version) or ``"user"`` (hashed by value).
+    """
     if not module_name or module_name == "__main__":    # a script or a notebook
         return "user"
     top = module_name.split(".")[0]
@@ -193,7 +195,8 @@ class _Fingerprint:
 
     def feed(self, obj: object, names: frozenset[str] = frozenset()) -> None:
         """Hash ``obj``; ``names`` are the names used by the code that refers to it (the
-        attributes looked up on a module)."""
+        attributes looked up on a module).
+        """
         if obj is None or isinstance(obj, bool | int | float | complex | str | bytes):
             self.put(type(obj).__name__, repr(obj))
             return
@@ -365,7 +368,8 @@ def fingerprint(obj: object) -> str:
 
 def key(model_cls: type, *parts: object) -> str:
     """The cache key of the code generated for ``model_cls`` and the caller's ``parts``
-    (flow pattern, clock, pruned components, ...): 24 hex digits."""
+    (flow pattern, clock, pruned components, ...): 24 hex digits.
+    """
     fp = _Fingerprint()
     fp.put(environment_digest(), f"{model_cls.__module__}.{model_cls.__qualname__}")
     fp.feed(model_cls)
@@ -382,7 +386,8 @@ def key(model_cls: type, *parts: object) -> str:
 
 def write_atomic(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` atomically: concurrent readers see all of it or nothing,
-    and a crash leaves no partial file under ``path``."""
+    and a crash leaves no partial file under ``path``.
+    """
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f"{ENTRY_PREFIX}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
@@ -527,7 +532,8 @@ def evict(limit: int | None = None, keep: set[str] | frozenset[str] = frozenset(
           directory: Path | None = None) -> int:
     """Remove least recently used entries until the cache holds at most ``limit`` bytes
     (default :func:`max_bytes`), never those in ``keep``; also temporary files left by
-    writers that died.  Returns the number of entries removed."""
+    writers that died.  Returns the number of entries removed.
+    """
     directory = cache_dir() if directory is None else directory
     limit = max_bytes() if limit is None else limit
     now = time.time()

@@ -52,12 +52,14 @@ class Parser(argparse.ArgumentParser):
     """An argument parser whose errors are one line naming the problem, exit status 2."""
 
     def error(self, message: str) -> NoReturn:
+        """Exit with status 2 after one line naming the problem."""
         self.exit(USAGE_ERROR, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
 
 
 def build_parser(argv: Sequence[str] = ()) -> Parser:
     """The parser, with the full parser of the command named in ``argv`` (if any) and a
-    placeholder for the others (their help line only; the plug-ins are not imported)."""
+    placeholder for the others (their help line only; the plug-ins are not imported).
+    """
     parser = Parser(prog="rheoframe", description="Rheology of biological tissue: "
                     "the continuum and vertex models of Fielding, Cochran, Huang, Bi & "
                     "Marchetti, their figures and protocols.")

@@ -53,6 +53,7 @@ class CompiledSystem:
 
     @property
     def size(self) -> int:
+        """Number of integrated unknowns."""
         return len(self.variables)
 
     def __getattr__(self, name):
@@ -175,7 +176,8 @@ def generate_source(system) -> str:
 
 def parameter_vector(system: CompiledSystem, parameters: dict, flow) -> np.ndarray:
     """The parameter vector ``c`` in the order the generated code expects: the model's
-    parameters, then the flow's (``rate``, or ``rate_amplitude`` and ``frequency``)."""
+    parameters, then the flow's (``rate``, or ``rate_amplitude`` and ``frequency``).
+    """
     flow_values = {"rate": flow.rate, "rate_amplitude": flow.rate, "frequency": flow.frequency}
     return np.array([parameters[k] if k in parameters else flow_values[k]
                      for k in system.parameters], dtype=float)

@@ -50,7 +50,8 @@ DIFFERENCE = 1e-7       # relative step of the one-sided differences in the Jaco
 
 class CreepError(SolverError):
     """The imposed stress cannot be held: no step reaches it, no rate keeps it constant,
-    or the integration failed; the message names the model, the stress and the time."""
+    or the integration failed; the message names the model, the stress and the time.
+    """
 
 
 def step_for_stress(model: ConstitutiveModel, stress: float, *,
@@ -147,7 +148,8 @@ def constrained_rate(system, y: np.ndarray, c: np.ndarray, shift: float = 0.0,
 def _branch_root(g, g0: float, sign: float, scale: float, max_rate: float) -> float | None:
     """Root of ``g(sign x)`` over ``0 < x <= max_rate`` from ``g(0) = g0``: secant steps
     (exact at once where ``g`` is affine on the branch), bracketed by Brent's method where
-    the secant stalls; ``None`` if there is none."""
+    the secant stalls; ``None`` if there is none.
+    """
     x0, f0 = 0.0, g0
     x1 = scale
     f1 = g(sign * x1)

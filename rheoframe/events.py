@@ -68,7 +68,8 @@ class Crossing:
 
 def crossings(events, stop_at_event: bool = False) -> tuple[Crossing, ...]:
     """``events`` as crossings: a dict ``{expression: level}`` (upward; terminal with
-    ``stop_at_event``), one :class:`Crossing` or a sequence of them."""
+    ``stop_at_event``), one :class:`Crossing` or a sequence of them.
+    """
     if events is None:
         return ()
     if isinstance(events, dict):

@@ -101,5 +101,6 @@ class Parameter:
     def validate(self, value) -> float:
         """Return ``value`` as a float (:func:`rheoframe.validation.real`): ``TypeError`` for
         strings, bools and other non-numbers, ``ValueError`` outside the allowed range (NaN
-        and inf included), each naming the parameter."""
+        and inf included), each naming the parameter.
+        """
         return real(self.name, value, self.lower, self.upper, self.closed)

@@ -104,7 +104,8 @@ class Flow:
 
     def kinks(self, start: float, stop: float) -> np.ndarray:
         """Times in ``(start, stop)`` where ``|rate(t)|`` has a kink (harmonic rate: the
-        zeros of ``cos(frequency t)``), increasing; empty for a constant rate."""
+        zeros of ``cos(frequency t)``), increasing; empty for a constant rate.
+        """
         if self.frequency is None or self.rate == 0:
             return np.empty(0)
         half = np.pi / self.frequency
@@ -114,6 +115,7 @@ class Flow:
 
     @property
     def kind(self) -> str:
+        """Name of the flow, e.g. ``"simple_shear"``."""
         return self.name
 
     def velocity_gradient(self) -> np.ndarray:
@@ -127,13 +129,15 @@ class Flow:
 
     def invariant_rate(self) -> float:
         """``sqrt(2 D:D)`` at peak rate: ``|gd|`` in simple shear, ``2 |e|`` in planar
-        extension."""
+        extension.
+        """
         D = self.rate_of_strain()
         return float(np.sqrt(2.0 * np.sum(D * D)))
 
     def strain(self, time: np.ndarray | float) -> np.ndarray:
         """Accumulated strain since ``t = 0``: ``rate t``, or ``(rate/frequency) sin(wt)``
-        (shear strain, or Hencky strain in extension)."""
+        (shear strain, or Hencky strain in extension).
+        """
         t = np.asarray(time, dtype=float)
         if self.frequency is None:
             return self.rate * t
@@ -181,14 +185,17 @@ class FlowHistory:
 
     @property
     def shape(self) -> tuple:
+        """Shape of the velocity gradient (shared by every segment)."""
         return self.segments[0].shape
 
     @property
     def kind(self) -> str:
+        """``"history"``."""
         return "history"
 
     @property
     def frequency(self) -> None:
+        """``None``: a history is piecewise constant."""
         return None
 
     def ends(self) -> np.ndarray:
@@ -211,6 +218,7 @@ class FlowHistory:
         return total
 
     def to_dict(self) -> dict:
+        """Plain data: the shape, and the rate and duration of each segment."""
         return {"kind": "history", "shape": [list(r) for r in self.shape],
                 "rates": [f.rate for f in self.segments], "durations": list(self.durations)}
 
@@ -239,9 +247,11 @@ class ShearStress:
 
     @property
     def kind(self) -> str:
+        """``"shear_stress"``: the loading is a stress, not a rate."""
         return "shear_stress"
 
     def to_dict(self) -> dict:
+        """Plain data describing the stress loading."""
         return {"kind": "simple_shear", "rate": None, "control": "stress",
                 "stress": self.stress, "shape": [list(r) for r in SIMPLE_SHEAR],
                 "frequency": None}

@@ -39,7 +39,8 @@ SYSTEMS = BoundedMemo("compiled systems per model object", 256)
 
 def check_times(times) -> np.ndarray:
     """``times`` as a contiguous float array; ``ValueError`` unless 1-D, finite, ``>= 0`` and
-    strictly increasing."""
+    strictly increasing.
+    """
     if isinstance(times, str | bytes) or np.asarray(times).dtype.kind not in "iuf":
         raise TypeError(f"times must be a 1-D array of real numbers, got {times!r}")
     t = np.ascontiguousarray(times, dtype=float)
@@ -52,7 +53,8 @@ def check_times(times) -> np.ndarray:
 
 def initial_state(model, initial: dict | None) -> dict:
     """The model's rest state updated with ``initial``, validated (the validated rest state
-    of an immutable model is remembered in :data:`REST_STATES`; treat it as read-only)."""
+    of an immutable model is remembered in :data:`REST_STATES`; treat it as read-only).
+    """
     if not initial:
         return REST_STATES.get(model, lambda: _validated(model, dict(model.rest_state())))
     return _validated(model, {**model.rest_state(), **initial})
@@ -102,7 +104,8 @@ def system_for(model, flow: Flow, state: dict, clock: str | None = None):
 
 def layout_for(model_cls: type | None, system) -> StateLayout:
     """The :class:`~rheoframe.layout.StateLayout` of a compiled system of ``model_cls``
-    (``None``: a layout that only packs, knowing no fields beyond the system's)."""
+    (``None``: a layout that only packs, knowing no fields beyond the system's).
+    """
     specs = {} if model_cls is None else model_cls._field_specs
     ranks = {name: spec.rank for name, spec in specs.items()}
     return LAYOUTS.get((model_cls, system.key),
@@ -123,7 +126,8 @@ def to_fields(model, system, Y: np.ndarray, parameters: dict, rate: float) -> di
 def integrate(model, flow: Flow, times, *, solver=None, initial=None, events=None,
               stop_at_event: bool = False, start: float = 0.0) -> Response:
     """Integrate ``model`` under ``flow`` (see :meth:`ConstitutiveModel.respond`) from the
-    state ``initial`` at time ``start <= times[0]``."""
+    state ``initial`` at time ``start <= times[0]``.
+    """
     times = check_times(times)
     if not start <= times[0]:
         raise ValueError(f"times must start at or after {start:g}, got {times[0]:g}")
@@ -166,7 +170,8 @@ def integrate(model, flow: Flow, times, *, solver=None, initial=None, events=Non
 def integrate_history(model, history: FlowHistory, times, *, solver=None,
                       initial=None) -> Response:
     """Integrate ``model`` through the segments of a :class:`~rheoframe.flow.FlowHistory`,
-    each from the state the previous one left; outputs at ``times`` (from ``t = 0``)."""
+    each from the state the previous one left; outputs at ``times`` (from ``t = 0``).
+    """
     times = check_times(times)
     state, start, parts, stats = initial, 0.0, [], []
     for flow, end in zip(history.segments, history.ends(), strict=True):

@@ -39,14 +39,16 @@ class StateLayout:
     @classmethod
     def of(cls, variables: Iterable, ranks: dict[str, int]) -> StateLayout:
         """From :class:`~rheoframe.unknowns.Variable` entries or their dicts (as stored in
-        a compiled system)."""
+        a compiled system).
+        """
         entries = tuple(v if isinstance(v, Variable) else Variable(**v) for v in variables)
         return cls(entries, dict(ranks))
 
     @classmethod
     def of_state(cls, state: dict) -> StateLayout:
         """Every component of ``state``, unscaled: scalars, then ``xx, xy, yy`` of tensors,
-        in the state's order."""
+        in the state's order.
+        """
         entries, ranks = [], {}
         for name, value in state.items():
             if np.ndim(value) == 0:
@@ -59,6 +61,7 @@ class StateLayout:
 
     @property
     def size(self) -> int:
+        """Number of entries."""
         return len(self.variables)
 
     def labels(self) -> list[str]:

@@ -107,7 +107,8 @@ class Material(ABC):
 
     def steady_state(self, flow: Flow, **options) -> SteadyState:
         """The steady state under the steady ``flow``; the default raises
-        :class:`NotSupported` (override it to offer one)."""
+        :class:`NotSupported` (override it to offer one).
+        """
         raise NotSupported(f"{type(self).__name__} offers no steady state "
                            f"(it does not override Material.steady_state)")
 
@@ -132,13 +133,15 @@ class Material(ABC):
 
     def closed_form_steady(self, kind: str, rates: np.ndarray):
         """Exact steady states ``(stress (n, 2, 2), fields)`` under ``kind`` at ``rates``,
-        or ``None`` where there is no closed form for that flow (the default)."""
+        or ``None`` where there is no closed form for that flow (the default).
+        """
         return None
 
     def instantaneous_step(self, strain: float, *, shape: tuple = SIMPLE_SHEAR,
                            initial: dict | None = None) -> dict:
         """The state right after an instantaneous step of ``strain`` (the exact limit of
-        an ever faster ramp), where ``capabilities.instantaneous_step``."""
+        an ever faster ramp), where ``capabilities.instantaneous_step``.
+        """
         raise NotSupported(f"{type(self).__name__} has no instantaneous step (no symbolic "
                            f"law to take the limit of); impose the step as a finite ramp")
 

@@ -143,7 +143,8 @@ class ConstitutiveModel(Material):
     @classmethod
     def parameter_specs(cls) -> dict[str, Parameter]:
         """Each parameter's declaration (default, description, ``lower``/``upper`` bounds)
-        by name."""
+        by name.
+        """
         return dict(cls._parameter_specs)
 
     def respond(self, flow: Flow, times: np.ndarray, *, solver=None, initial=None,

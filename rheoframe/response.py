@@ -189,7 +189,8 @@ class _StressResult(Result):
 
     def columns(self) -> dict[str, np.ndarray]:
         """Axes, ``shear_stress``, ``first_normal_stress_difference``, the stress and field
-        components, then the protocol outputs."""
+        components, then the protocol outputs.
+        """
         out = {axis: getattr(self, axis) for axis in self._axes}
         out["shear_stress"] = self.shear_stress
         out["first_normal_stress_difference"] = self.first_normal_stress_difference

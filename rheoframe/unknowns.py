@@ -27,4 +27,5 @@ class Variable:
 
     @property
     def label(self) -> str:
+        """Label of the unknown, e.g. ``"orientation_xy"``."""
         return self.field if self.component is None else f"{self.field}_{self.component}"

@@ -83,11 +83,13 @@ class Real:
     allow_inf: bool = False
 
     def __call__(self, name: str, value):
+        """Return ``value`` checked; ``TypeError``/``ValueError`` name ``name`` and the range."""
         if value is None and self.optional:
             return None
         return real(name, value, self.lower, self.upper, self.closed, self.allow_inf)
 
     def describe(self, name: str) -> str:
+        """The allowed values in words, for error messages."""
         text = interval(name, self.lower, self.upper, self.closed)
         return text + (" or None" if self.optional else "")
 
@@ -100,6 +102,7 @@ class Integer:
     maximum: int | None = None
 
     def __call__(self, name: str, value) -> int:
+        """Return ``value`` as an int; ``TypeError``/``ValueError`` name ``name``."""
         if not _is_real(value):
             raise TypeError(f"{name} must be an integer >= {self.minimum}, got {value!r} of "
                             f"type {type(value).__name__}")
@@ -112,6 +115,7 @@ class Integer:
         return n
 
     def describe(self, name: str) -> str:
+        """The allowed values in words, for error messages."""
         return f"integer {name} >= {self.minimum}"
 
 
@@ -122,6 +126,7 @@ class Choice:
     options: tuple[str, ...]
 
     def __call__(self, name: str, value) -> str:
+        """Return ``value`` if it is one of the options; else ``TypeError``/``ValueError``."""
         if not isinstance(value, str):
             raise TypeError(f"{name} must be one of {self.options}, got {value!r}")
         if value not in self.options:
@@ -129,6 +134,7 @@ class Choice:
         return value
 
     def describe(self, name: str) -> str:
+        """The allowed values in words, for error messages."""
         return f"{name} in {self.options}"
 
 
@@ -137,11 +143,13 @@ class Flag:
     """A bool (``True``/``False`` only)."""
 
     def __call__(self, name: str, value) -> bool:
+        """Return ``value`` as a bool; ``TypeError`` unless ``True`` or ``False``."""
         if not isinstance(value, bool | np.bool_):
             raise TypeError(f"{name} must be True or False, got {value!r}")
         return bool(value)
 
     def describe(self, name: str) -> str:
+        """The allowed values in words, for error messages."""
         return f"{name} True or False"
 
 
@@ -154,6 +162,7 @@ class RealArray:
     closed: str = ""
 
     def __call__(self, name: str, value) -> np.ndarray:
+        """Return ``value`` as a non-empty 1-D float array, every entry checked."""
         if isinstance(value, str | bytes) or not isinstance(value, Sequence | np.ndarray):
             if _is_real(value):
                 value = [value]
@@ -171,4 +180,5 @@ class RealArray:
         return out
 
     def describe(self, name: str) -> str:
+        """The allowed values in words, for error messages."""
         return "non-empty 1-D: " + interval(name + "[i]", self.lower, self.upper, self.closed)

@@ -99,7 +99,8 @@ def _advance(
 @kernel
 def _shrink_cap(mesh, lx, ly, offset, force, inv_zeta, gd, fraction):
     """Largest step in which no edge loses more than ``fraction`` of its length, to first
-    order: ``min over shrinking edges of fraction l / (-dl/dt)``."""
+    order: ``min over shrinking edges of fraction l / (-dl/dt)``.
+    """
     pos = mesh.pos
     neighbors = mesh.vertex_neighbors
     cap = np.inf

@@ -60,7 +60,8 @@ ORIENTATIONS = {
 
 class Geometry(NamedTuple):
     """Per-cell geometry of one configuration: ``area``, ``perimeter`` (N_c,) and the edge sums
-    ``sums`` (N_c, 2, 2), ``M^c_ij = sum_{e in c} l_i l_j / |l|``."""
+    ``sums`` (N_c, 2, 2), ``M^c_ij = sum_{e in c} l_i l_j / |l|``.
+    """
 
     area: np.ndarray
     perimeter: np.ndarray
@@ -102,7 +103,8 @@ def stress(system: System) -> np.ndarray:
 
 def shape_tensor(system: System, orientation: str = "paper") -> np.ndarray:
     """Cell shape tensors ``M^c / n_c`` (N_c, 2, 2) under the named normalisation
-    (:data:`ORIENTATIONS`; ``"paper"``: ``(1/nu_c) sum_e l t t``, length units)."""
+    (:data:`ORIENTATIONS`; ``"paper"``: ``(1/nu_c) sum_e l t t``, length units).
+    """
     g = geometry(system)
     return g.sums / _normaliser(system, g, orientation)[:, None, None]
 

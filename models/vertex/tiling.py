@@ -150,7 +150,7 @@ def _vertex_tables(cell_vertices: np.ndarray, cell_sides: np.ndarray, n_vertices
 
 
 def _periodic_voronoi(points: np.ndarray, box: np.ndarray):
-    """scipy Voronoi of ``points`` and their 8 periodic images; regions of the originals."""
+    """Voronoi (scipy) of ``points`` and their 8 periodic images; regions of the originals."""
     shifts = [(0, 0)] + [(i, j) for i in (-1, 0, 1) for j in (-1, 0, 1) if (i, j) != (0, 0)]
     images = np.concatenate([points + np.array(s) * box for s in shifts])
     vor = Voronoi(images)

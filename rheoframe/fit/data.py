@@ -135,7 +135,8 @@ def from_frame(frame, protocol: str, *, settings: Mapping | None = None,
 def load_dataset(path: str | Path, protocol: str, *, sheet: str | int | None = None,
                  **kwargs) -> Dataset:
     """Read ``path`` (:func:`read_table`) and make a :class:`Dataset`
-    (:func:`from_frame` keywords)."""
+    (:func:`from_frame` keywords).
+    """
     kwargs.setdefault("label", Path(path).stem)
     return from_frame(read_table(path, sheet), protocol, source=str(path), **kwargs)
 

@@ -53,7 +53,8 @@ def protocol_class(name: str) -> type:
 
 def _uniform_index(x: np.ndarray) -> tuple[int, np.ndarray] | None:
     """``(n, idx)`` with ``x == linspace(0, x[-1], n)[idx]``, or None if x is not on such
-    a grid (to a relative 1e-9) with ``n <= 10 len(x) + 1000``."""
+    a grid (to a relative 1e-9) with ``n <= 10 len(x) + 1000``.
+    """
     if x.size < 2 or x[-1] <= 0:
         return None
     step = np.min(np.diff(x))

@@ -1,5 +1,6 @@
 """Writing a fit: ``parameters.json``, a text report, fitted curves as CSV, one figure per
-data set (data with error bars, the fitted curve, normalised residuals)."""
+data set (data with error bars, the fitted curve, normalised residuals).
+"""
 
 from __future__ import annotations
 
@@ -54,7 +55,8 @@ def _labels(problem: FitProblem) -> list[str]:
 def plot_dataset(problem: FitProblem, result: FitResult, index: int, path: str | Path,
                  curve: dict | None = None) -> Path:
     """One figure for data set ``index``: per column, data +- error and the fit (top),
-    residuals in units of the error (bottom)."""
+    residuals in units of the error (bottom).
+    """
     import matplotlib
 
     matplotlib.use("Agg", force=False)

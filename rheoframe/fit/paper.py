@@ -366,7 +366,8 @@ def fit_continuum(data: dict, settings: PaperSettings, starts: int = 3):
 
 def _with_stage_one(result, stage1: dict):
     """``result`` with ``p0_star`` from the rest-state fit prepended (zero covariance with
-    the others, its points and chi2 added)."""
+    the others, its points and chi2 added).
+    """
     from dataclasses import replace as dc_replace
 
     k = len(result.names) + 1
@@ -414,7 +415,8 @@ def _continuum_curves(problem, result, data, settings):
 def plot_side_by_side(data: dict, startup: dict, flow: dict, settings: PaperSettings,
                       out: Path) -> list[Path]:
     """Fig. 2 and Fig. 3 as the paper lays them out: vertex (left), fitted continuum
-    (right); rows shear stress, orientation ``sigma_xy``, perimeter; colour by ``p0``."""
+    (right); rows shear stress, orientation ``sigma_xy``, perimeter; colour by ``p0``.
+    """
     import matplotlib
 
     matplotlib.use("Agg", force=False)

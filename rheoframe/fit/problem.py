@@ -38,7 +38,8 @@ _FAILED = 1e8   # residual returned where a trial parameter set cannot be integr
 
 def model_class(model) -> type:
     """A model class from a class, a name in :mod:`rheoframe.models` or
-    ``"package.module:Class"``."""
+    ``"package.module:Class"``.
+    """
     if isinstance(model, type):
         return model
     if not isinstance(model, str):

@@ -109,7 +109,8 @@ class FitResult:
                       **kwargs):
         """Build the report from the weighted Jacobian ``J`` and residuals ``r`` at the
         optimum; ``split(r)`` cuts ``r`` into per-data-set, per-column pieces; ``scaled``
-        (default: not ``weighted``) multiplies the covariance by the reduced chi-square."""
+        (default: not ``weighted``) multiplies the covariance by the reduced chi-square.
+        """
         n, k = J.shape
         dof = n - k
         chi2 = float(r @ r)
@@ -149,7 +150,9 @@ class FitResult:
         return "data, scaled by reduced chi2" if self.covariance_scaled else "data"
 
     def to_dict(self) -> dict:
-        """The ``parameters.json`` content, exactly::
+        """The ``parameters.json`` content.
+
+        Exactly::
 
             {"parameters": {name: {"value": v, "error": e}}, "correlation": {a: {b: r}},
              "reduced_chi2": x, "dof": n, "n_points": m}

@@ -247,7 +247,8 @@ class Rosenbrock(Solver):
     def _kernel(self, system, y0, c, s_out, event: Event | None = None, jumps=None):
         """One run of the compiled kernel: ``(Y, stats array, located event or nan)``;
         ``jumps`` (clock values, increasing) are kinks of the right-hand side that every
-        step lands on."""
+        step lands on.
+        """
         from . import rosenbrock as rb
 
         tab = rb.RODAS5 if self.method == "RODAS5" else rb.RODAS4
@@ -267,6 +268,7 @@ class Rosenbrock(Solver):
         return Y, stats, result[1]
 
     def solve(self, system, y0, c, s_out, event=None, jumps=None) -> Solution:
+        """Integrate in the compiled kernel (see :meth:`Solver.solve`), restarting at ``jumps``."""
         events = _events(event)
         s_out = np.ascontiguousarray(s_out, dtype=float)
         native = len(events) == 1 and events[0].function is None and events[0].direction == 1
@@ -284,6 +286,7 @@ class Rosenbrock(Solver):
                         locations)
 
     def describe(self) -> dict:
+        """Method, tolerances and scale floor as plain data."""
         return {"name": self.method, "rtol": self.rtol, "atol": self.atol,
                 "scale_floor": self.scale_floor}
 
@@ -403,6 +406,7 @@ class Scipy(Solver):
                                   lu_decompositions=counts["nlu"]), tuple(located))
 
     def solve(self, system, y0, c, s_out, event=None, jumps=None) -> Solution:
+        """Integrate with :func:`scipy.integrate.solve_ivp` (see :meth:`Solver.solve`)."""
         fn = _Counted(system, c)
         events = _events(event)
         sol = self.integrate(fn.f, y0, s_out, jac=fn.jac,
@@ -412,6 +416,7 @@ class Scipy(Solver):
         return sol
 
     def describe(self) -> dict:
+        """Method and tolerances as plain data."""
         return {"name": f"solve_ivp-{self.method}", "rtol": self.rtol, "atol": self.atol}
 
 
@@ -441,13 +446,15 @@ class Odeint(Solver):
                                   jacobian_evaluations=fn.nj))
 
     def describe(self) -> dict:
+        """Method and tolerances as plain data."""
         return {"name": "odeint", "rtol": self.rtol, "atol": self.atol}
 
 
 def _locate(solver: Rosenbrock, system, c, s_out, Y, events, jumps=None):
     """First crossing of each event, bracketed between outputs and refined by Brent's method
     on re-integrations from the output before it; outputs past the earliest terminal event
-    become nan.  Returns the locations and the extra kernel work (4 counts)."""
+    become nan.  Returns the locations and the extra kernel work (4 counts).
+    """
     from scipy.optimize import brentq
 
     extra = np.zeros(4, dtype=np.int64)

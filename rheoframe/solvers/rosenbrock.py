@@ -381,7 +381,8 @@ def rosenbrock_kernel(rhs, jacobian, event, gamma, order, A, C, H, y0, c, s_out,
 
 def kernel_source() -> str:
     """Source of :func:`rosenbrock_kernel` as ``rosenbrock(...)`` calling the generated
-    module's ``rhs``, ``jacobian`` and ``shear_stress`` as globals (AST rewrite)."""
+    module's ``rhs``, ``jacobian`` and ``shear_stress`` as globals (AST rewrite).
+    """
     tree = ast.parse(inspect.getsource(rosenbrock_kernel))
     fn = tree.body[0]
     fn.name = "rosenbrock"

@@ -30,7 +30,8 @@ POLL_SECONDS = 1.0
 
 def local_cluster(workers: int):
     """A Dask ``LocalCluster`` of ``workers`` single-threaded worker processes, every server
-    on 127.0.0.1 (HTTP endpoints on free ports, no dashboard), quiet logs."""
+    on 127.0.0.1 (HTTP endpoints on free ports, no dashboard), quiet logs.
+    """
     from distributed import LocalCluster
 
     return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,

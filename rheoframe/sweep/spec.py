@@ -61,7 +61,8 @@ def resolve_material(name: str) -> type:
 
 def build_protocol(settings: dict):
     """The protocol described by ``settings`` (``{"name": ..., **settings}``), through
-    :meth:`rheoframe.protocols.Protocol.from_dict`."""
+    :meth:`rheoframe.protocols.Protocol.from_dict`.
+    """
     from rheoframe.protocols import Protocol
 
     return Protocol.from_dict(dict(settings))
@@ -210,7 +211,8 @@ class Sweep:
     @classmethod
     def from_dict(cls, spec: dict) -> Sweep:
         """From the spec's tables: ``{"material": {"model": ..., **settings}, "grid": ...,
-        "protocol": ...}`` (a ``grid["protocol"]`` sub-table gives ``protocol.*`` axes)."""
+        "protocol": ...}`` (a ``grid["protocol"]`` sub-table gives ``protocol.*`` axes).
+        """
         unknown = set(spec) - {"material", "grid", "protocol"}
         if unknown:
             raise ValueError(f"unknown spec tables {sorted(unknown)}; "
@@ -257,7 +259,8 @@ class Sweep:
     def run(self, store: str | Path, **options: Any):
         """Run the sweep into ``store``; see :func:`rheoframe.sweep.run_sweep` for ``options``
         (``workers=N`` or ``scheduler="tcp://host:port"``, ``progress``, ``retry_failed``,
-        ``checkpoint_interval``, ``numba_threads``).  Returns the :class:`Store`."""
+        ``checkpoint_interval``, ``numba_threads``).  Returns the :class:`Store`.
+        """
         from .run import run_sweep
 
         return run_sweep(self, store, **options)

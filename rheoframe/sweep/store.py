@@ -103,6 +103,7 @@ class Store:
     # -- manifest --------------------------------------------------------------------------
     @property
     def manifest_path(self) -> Path:
+        """Path of the manifest, ``sweep.json``."""
         return self.root / "sweep.json"
 
     def manifest(self) -> dict:
@@ -168,12 +169,15 @@ class Store:
 
     # -- files of one task -----------------------------------------------------------------
     def result_path(self, key: str) -> Path:
+        """Path of a finished task's result."""
         return self.root / "results" / f"{key}.npz"
 
     def failure_path(self, key: str) -> Path:
+        """Path of a failed task's error record."""
         return self.root / "failed" / f"{key}.json"
 
     def running_path(self, key: str) -> Path:
+        """Path of a running task's marker."""
         return self.root / "running" / f"{key}.json"
 
     def checkpoint_path(self, key: str, call: int = 0) -> Path:
@@ -181,9 +185,11 @@ class Store:
         return self.root / "checkpoints" / f"{key}.{call}.npz"
 
     def is_done(self, key: str) -> bool:
+        """Whether the task's result is stored."""
         return self.result_path(key).exists()
 
     def is_failed(self, key: str) -> bool:
+        """Whether the task failed and has no result."""
         return self.failure_path(key).exists() and not self.is_done(key)
 
     def write_result(self, key: str, result) -> Path:
@@ -228,6 +234,7 @@ class Store:
         })
 
     def clear_running(self, key: str) -> None:
+        """Remove the task's running marker, if any."""
         self.running_path(key).unlink(missing_ok=True)
 
     def running(self) -> dict[str, dict]:
