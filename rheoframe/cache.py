@@ -356,6 +356,16 @@ def fingerprint(obj: object) -> str:
     hashed by name (their source is in the environment digest), installed libraries' by
     name and version.  A value with no stable form (no pickle) gets a per-process digest,
     with a warning: correct, but not reused across processes.
+
+    Parameters
+    ----------
+    obj : object
+        Any value: a function, class, module, container, array, ...
+
+    Returns
+    -------
+    str
+        A SHA-256 hex digest.
     """
     fp = _Fingerprint()
     fp.feed(obj)
@@ -367,8 +377,20 @@ def fingerprint(obj: object) -> str:
 
 
 def key(model_cls: type, *parts: object) -> str:
-    """The cache key of the code generated for ``model_cls`` and the caller's ``parts``
-    (flow pattern, clock, pruned components, ...): 24 hex digits.
+    """The cache key of the code generated for ``model_cls`` and the caller's ``parts``.
+
+    Parameters
+    ----------
+    model_cls : type
+        The model class (fingerprinted with everything its code reaches).
+    *parts : object
+        What else the generated code depends on: flow pattern, clock, pruned components,
+        waveform (plain values).
+
+    Returns
+    -------
+    str
+        24 hex digits of a SHA-256 over :func:`environment_digest`, the class and ``parts``.
     """
     fp = _Fingerprint()
     fp.put(environment_digest(), f"{model_cls.__module__}.{model_cls.__qualname__}")
@@ -385,8 +407,18 @@ def key(model_cls: type, *parts: object) -> str:
 
 
 def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` atomically: concurrent readers see all of it or nothing,
-    and a crash leaves no partial file under ``path``.
+    """Write ``text`` to ``path`` atomically.
+
+    The text goes to a temporary file beside ``path``, is flushed to disk and renamed into
+    place: concurrent readers see all of it or nothing, and a crash leaves no partial file
+    under ``path``.
+
+    Parameters
+    ----------
+    path : Path
+        Destination; its directory must exist.
+    text : str
+        Content, written as UTF-8.
     """
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f"{ENTRY_PREFIX}.", suffix=".tmp")
     try:
@@ -437,11 +469,26 @@ def _import(path: Path, name: str, key: str) -> types.ModuleType:
 
 
 def cached_module(prefix: str, key: str, generate: Callable[[], str]) -> types.ModuleType:
-    """The module ``<prefix>_<key>`` from the cache, generating it with ``generate()`` (the
-    module's source) on a miss.
+    """The module ``<prefix>_<key>`` from the cache, generated on a miss.
 
     Safe when several processes ask at once: one generates, the others wait for it.  A
-    damaged entry (truncated, unreadable, not ending with its key) is regenerated.
+    damaged entry (truncated, unreadable, not ending with its key) is regenerated.  A new
+    entry triggers :func:`evict`.
+
+    Parameters
+    ----------
+    prefix : str
+        Start of the entry's name, ``rf_<something>`` (the files the cache owns start with
+        ``rf_``).
+    key : str
+        The entry's :func:`key`.
+    generate : callable
+        ``generate() -> str``: the module's source, called only on a miss.
+
+    Returns
+    -------
+    module
+        The imported module (kept in ``sys.modules`` for the process).
     """
     stem = f"{prefix}_{key}"
     name = f"rheoframe_generated_{stem}"
@@ -508,7 +555,18 @@ def _owned_files(directory: Path) -> Iterator[Path]:
 
 
 def entries(directory: Path | None = None) -> list[CacheEntry]:
-    """The cache's entries, least recently used first."""
+    """The cache's entries, least recently used first.
+
+    Parameters
+    ----------
+    directory : Path, optional
+        The cache directory (default: :func:`cache_dir`).
+
+    Returns
+    -------
+    list of CacheEntry
+        One per entry: its stem, files, size and last use.
+    """
     directory = cache_dir() if directory is None else directory
     groups: dict[str, list[tuple[Path, os.stat_result]]] = {}
     for p in _owned_files(directory):
@@ -530,9 +588,23 @@ def _remove(files: tuple[Path, ...]) -> None:
 
 def evict(limit: int | None = None, keep: set[str] | frozenset[str] = frozenset(),
           directory: Path | None = None) -> int:
-    """Remove least recently used entries until the cache holds at most ``limit`` bytes
-    (default :func:`max_bytes`), never those in ``keep``; also temporary files left by
-    writers that died.  Returns the number of entries removed.
+    """Remove least recently used entries until the cache holds at most ``limit`` bytes.
+
+    Also removes temporary files left by writers that died (older than an hour).
+
+    Parameters
+    ----------
+    limit : int, optional
+        Size bound in bytes (default: :func:`max_bytes`).
+    keep : set of str
+        Stems of entries never to remove (the one just written).
+    directory : Path, optional
+        The cache directory (default: :func:`cache_dir`).
+
+    Returns
+    -------
+    int
+        The number of entries removed.
     """
     directory = cache_dir() if directory is None else directory
     limit = max_bytes() if limit is None else limit
@@ -556,7 +628,18 @@ def evict(limit: int | None = None, keep: set[str] | frozenset[str] = frozenset(
 
 
 def clear(directory: Path | None = None) -> tuple[int, int]:
-    """Remove every entry (only files the cache owns); returns ``(entries, bytes)``."""
+    """Remove every entry: only files the cache owns (names starting with ``rf_``).
+
+    Parameters
+    ----------
+    directory : Path, optional
+        The cache directory (default: :func:`cache_dir`).
+
+    Returns
+    -------
+    tuple of int
+        ``(entries removed, bytes freed)``.
+    """
     directory = cache_dir() if directory is None else directory
     found = entries(directory)
     for entry in found:
@@ -568,7 +651,19 @@ def clear(directory: Path | None = None) -> tuple[int, int]:
 
 
 def describe(directory: Path | None = None) -> dict[str, Any]:
-    """Summary of the cache: ``directory``, ``entries``, ``bytes``, ``max_bytes``."""
+    """Summary of the cache.
+
+    Parameters
+    ----------
+    directory : Path, optional
+        The cache directory (default: :func:`cache_dir`).
+
+    Returns
+    -------
+    dict
+        ``directory`` (str), ``entries`` (int), ``bytes`` (int, total size) and
+        ``max_bytes`` (int, the bound).
+    """
     directory = cache_dir() if directory is None else directory
     found = entries(directory)
     return {"directory": str(directory), "entries": len(found),
