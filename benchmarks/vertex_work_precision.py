@@ -2,16 +2,17 @@
 ensemble-averaged curves from a tight reference.
 
 For each size ``N_c`` and rate ``gd`` a startup from each seed's rest state is run with
-``scheme="paper"`` (explicit Euler, ``dt = 0.01 l_min / F_max``) and with the default
-``scheme="adaptive"`` at several tolerances; the reference is the adaptive scheme at
-``position_tol = 1e-7``.  The deviation of a scheme is the largest difference, over the output
-strains, between its seed-averaged shear stress (perimeter, orientation ``sigma_xy``) and the
-reference's, relative to the largest reference shear stress (absolute for the perimeter).
-The run-to-run noise is the standard error of the seed average of the reference.  Rest states
-and compilation are excluded from the wall times.
+``scheme="paper"`` (explicit Euler, ``dt = 0.01 l_min / F_max``) and with the
+error-controlled schemes (``"adaptive"``, the default, and ``"rkc"``) at several tolerances;
+the reference is the adaptive scheme at ``position_tol = 1e-7``.  The deviation of a scheme
+is the largest difference, over the output strains, between its seed-averaged shear stress
+(perimeter, orientation ``sigma_xy``) and the reference's, relative to the largest reference
+shear stress (absolute for the perimeter).  The run-to-run noise is the standard error of the
+seed average of the reference.  Rest states and compilation are excluded from the wall times;
+``--interleave`` times the paper scheme again after the others, to show the load's drift.
 
 Also prints the cost estimate of the paper's Fig. 2 left (N_c = 4096, gd = 1e-3, strain 10,
-11 values of p0) for both schemes, from steps per unit strain measured at ``--estimate-cells``.
+11 values of p0) for each scheme, from steps per unit strain measured at ``--estimate-cells``.
 
 Usage::
 
@@ -74,14 +75,14 @@ def noise(ref: dict) -> dict:
     return se
 
 
-def estimate(n: int, p0: float, strain: float) -> None:
+def estimate(n: int, p0: float, strain: float, schemes: list[str]) -> None:
     """Wall time per unit strain at gd = 1e-3 for both schemes -> Fig. 2 left cost."""
     from rheoframe.flow import Flow
     from rheoframe.models.vertex import VertexModel
 
     print(f"\nFig. 2 left estimate (N_c = {n}, gd = 1e-3, strain 10, 11 values of p0), from a "
           f"startup to strain {strain} at p0 = {p0}:")  # fmt: skip
-    for scheme in ("paper", "adaptive"):
+    for scheme in schemes:
         model = VertexModel(p0, n_cells=n, seed=0, scheme=scheme)
         model.rest_state()
         start = time.perf_counter()
@@ -101,16 +102,21 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--p0", type=float, default=3.8)
     parser.add_argument("--tols", type=float, nargs="+", default=[1e-3, 1e-4, 1e-5])
+    parser.add_argument("--schemes", nargs="+", default=["adaptive", "rkc"],
+                        choices=["adaptive", "rkc"], help="error-controlled schemes to time")
+    parser.add_argument("--interleave", action="store_true",
+                        help="time the paper scheme again after the others (load drift)")
     parser.add_argument("--estimate-cells", type=int, default=0,
                         help="also estimate the Fig. 2 cost at this size (0: skip)")  # fmt: skip
     parser.add_argument("--estimate-strain", type=float, default=0.02)
+    parser.add_argument("--estimate-schemes", nargs="+", default=["paper", "adaptive", "rkc"])
     parser.add_argument("--json", default=None, help="append the rows to this JSON-lines file")
     parser.add_argument("--plot", default=str(ROOT / "docs" / "vertex_work_precision.png"))
     args = parser.parse_args()
     print(f"# 1-min load average {os.getloadavg()[0]:.2f}; p0 = {args.p0}, seeds {args.seeds}, "
           f"strain {args.strain}")  # fmt: skip
-    run(16, 0.1, 0.1, [0], args.p0)  # compile both schemes
-    run(16, 0.1, 0.1, [0], args.p0, scheme="paper")
+    for scheme in ("paper", "adaptive", "rkc"):  # compile every scheme
+        run(16, 0.1, 0.1, [0], args.p0, scheme=scheme)
     rows = []
     print(f"{'N_c':>5} {'rate':>6} {'scheme':>16} {'steps':>9} {'wall s':>8} {'dev stress':>10} "
           f"{'dev p':>8} {'dev sigma':>9}   speed-up vs paper")  # fmt: skip
@@ -119,10 +125,13 @@ def main() -> None:
             ref = run(n, rate, args.strain, args.seeds, args.p0, position_tol=1e-7)
             paper = run(n, rate, args.strain, args.seeds, args.p0, scheme="paper")
             results = [("paper", paper)] + [
-                (f"adaptive {tol:g}", run(n, rate, args.strain, args.seeds, args.p0,
-                                          position_tol=tol))
-                for tol in args.tols
+                (f"{scheme} {tol:g}", run(n, rate, args.strain, args.seeds, args.p0,
+                                          scheme=scheme, position_tol=tol))
+                for tol in args.tols for scheme in args.schemes
             ]  # fmt: skip
+            if args.interleave:  # the paper scheme again, last: the load's drift over the rows
+                results.append(("paper (again)", run(n, rate, args.strain, args.seeds, args.p0,
+                                                     scheme="paper")))  # fmt: skip
             se = noise(ref)
             print(f"{n:>5} {rate:>6.0e} {'noise (1 SE)':>16} {'':>9} {'':>8} "
                   f"{se['stress']:>10.2e} {se['perimeter']:>8.1e} {se['orientation']:>9.2e}")
@@ -139,7 +148,7 @@ def main() -> None:
             for row in rows:
                 fh.write(json.dumps(row, default=float) + "\n")
     if args.estimate_cells:
-        estimate(args.estimate_cells, args.p0, args.estimate_strain)
+        estimate(args.estimate_cells, args.p0, args.estimate_strain, args.estimate_schemes)
     _plot(rows, args.plot)
 
 
@@ -155,7 +164,7 @@ def _plot(rows: list[dict], path: str) -> None:
     for ax, (n, rate) in zip(axes[0], cases, strict=True):
         sel = [r for r in rows if (r["n_cells"], r["rate"]) == (n, rate)]
         for r in sel:
-            marker = "s" if r["scheme"] == "paper" else "o"
+            marker = {"paper": "s", "rkc": "^"}.get(r["scheme"].split()[0], "o")
             ax.loglog(r["wall"], max(r["dev_stress"], 1e-8), marker, label=r["scheme"])
         ax.axhline(sel[0]["noise"]["stress"], color="gray", ls="--", label="noise (1 SE)")
         ax.xaxis.set_minor_formatter(NullFormatter())

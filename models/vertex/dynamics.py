@@ -1,6 +1,6 @@
 """Overdamped vertex dynamics under simple shear with Lees-Edwards boundaries.
 
-``dx_n/dt = F_n / zeta + gd(t) y_n x_hat``.  Two schemes (``VertexParameters.scheme``):
+``dx_n/dt = F_n / zeta + gd(t) y_n x_hat``.  Three schemes (``VertexParameters.scheme``):
 
 ``"paper"``
     Explicit Euler with the paper's step ``dt = dt_tilde l_min / F_max`` (capped at
@@ -21,7 +21,12 @@
     error estimate.  The step does not shrink with the single shortest edge of the tissue; it
     is bounded by the stability of explicit Euler (``dt < 2 / lambda_max``, about 0.17 here).
 
-In both, every step starts with the forces and a T1 pass when an edge is shorter than ``l_c``
+``"rkc"``
+    Error-controlled damped Runge-Kutta-Chebyshev (second order, ``s`` stages chosen from a
+    spectral-radius estimate), stable far beyond explicit Euler's bound; see
+    :mod:`~rheoframe.models.vertex.rkc`.
+
+In all, every step starts with the forces and a T1 pass when an edge is shorter than ``l_c``
 (:func:`~rheoframe.models.vertex.t1.relax_topology` or ``resolve_t1``: T1s at step
 boundaries) and checks that no cell has inverted and that every force is finite.  The whole
 loop is compiled; it stops exactly at ``t_end``.
@@ -34,7 +39,8 @@ from numba import prange
 
 from ._jit import kernel
 from .energy import compute_forces
-from .geometry import min_image, wrap_positions
+from .geometry import shrink_cap, wrap_positions
+from .rkc import advance_rkc
 from .system import System
 from .t1 import relax_topology, resolve_t1
 
@@ -97,30 +103,6 @@ def _advance(
 
 
 @kernel
-def _shrink_cap(mesh, lx, ly, offset, force, inv_zeta, gd, fraction):
-    """Largest step in which no edge loses more than ``fraction`` of its length, to first
-    order: ``min over shrinking edges of fraction l / (-dl/dt)``."""
-    pos = mesh.pos
-    neighbors = mesh.vertex_neighbors
-    cap = np.inf
-    for a in range(pos.shape[0]):
-        for k in range(3):
-            b = neighbors[a, k]
-            if b < a:
-                continue
-            ex, ey = min_image(pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1], lx, ly, offset)
-            l2 = ex * ex + ey * ey
-            # dl/dt l = e . (v_b - v_a), the affine part of v_b - v_a being gd e_y x_hat
-            rate = (
-                ex * ((force[b, 0] - force[a, 0]) * inv_zeta + gd * ey)
-                + ey * (force[b, 1] - force[a, 1]) * inv_zeta
-            )
-            if rate < 0.0:
-                cap = min(cap, -fraction * l2 / rate)
-    return cap
-
-
-@kernel
 def _advance_adaptive(
     mesh, lx, ly, targets, rule, work, strain, time, t_end, rate, frequency, zeta, tol, dt,
     move_fraction, max_steps, pass_id, x0, v0,
@@ -149,7 +131,7 @@ def _advance_adaptive(
             x0[v, 1] = pos[v, 1]
             v0[v, 0] = force[v, 0] * inv_zeta + gd0 * pos[v, 1]
             v0[v, 1] = force[v, 1] * inv_zeta
-        dt = min(dt, _shrink_cap(mesh, lx, ly, offset, force, inv_zeta, gd0, move_fraction))
+        dt = min(dt, shrink_cap(mesh, lx, ly, offset, force, inv_zeta, gd0, move_fraction))
         while True:
             last = time + dt >= t_end
             h = t_end - time if last else dt
@@ -239,6 +221,16 @@ def advance(
             system.mesh, t.box[0], t.box[1], system.targets, system.rule, system.work,
             t.strain, time, t_end, rate, frequency, p.zeta, p.dt_tilde,
             0.0 if p.dt is None else p.dt, p.dt_max, max_steps, system.pass_id,
+        )  # fmt: skip
+    elif p.scheme == "rkc":
+        (
+            strain, time, steps, n_t1, system.pass_id, system.dt_next, system.rho,
+            system.rho_age, status,
+        ) = advance_rkc(
+            system.mesh, t.box[0], t.box[1], system.targets, system.rule, system.work,
+            t.strain, time, t_end, rate, frequency, p.zeta, p.position_tol, system.dt_next,
+            system.rho, system.rho_age, p.move_fraction, max_steps, system.pass_id,
+            system.rkc_scratch(),
         )  # fmt: skip
     else:
         x0, v0 = system.scratch()

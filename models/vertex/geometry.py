@@ -18,6 +18,7 @@ __all__ = [
     "wrap_positions",
     "cell_areas_perimeters",
     "cell_shapes",
+    "shrink_cap",
 ]
 
 
@@ -134,3 +135,27 @@ def cell_shapes(
         sums[c, 0, 1] = mxy
         sums[c, 1, 0] = mxy
         sums[c, 1, 1] = myy
+
+
+@kernel
+def shrink_cap(mesh, lx, ly, offset, force, inv_zeta, gd, fraction):
+    """Largest step in which no edge loses more than ``fraction`` of its length, to first
+    order: ``min over shrinking edges of fraction l / (-dl/dt)``."""
+    pos = mesh.pos
+    neighbors = mesh.vertex_neighbors
+    cap = np.inf
+    for a in range(pos.shape[0]):
+        for k in range(3):
+            b = neighbors[a, k]
+            if b < a:
+                continue
+            ex, ey = min_image(pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1], lx, ly, offset)
+            l2 = ex * ex + ey * ey
+            # dl/dt l = e . (v_b - v_a), the affine part of v_b - v_a being gd e_y x_hat
+            rate = (
+                ex * ((force[b, 0] - force[a, 0]) * inv_zeta + gd * ey)
+                + ey * (force[b, 1] - force[a, 1]) * inv_zeta
+            )
+            if rate < 0.0:
+                cap = min(cap, -fraction * l2 / rate)
+    return cap

@@ -43,10 +43,11 @@ class VertexParameters:
         (``0 <= l_force < l_c``; default ``None``: ``0.2 l_c``).
     scheme : str
         Time stepping: ``"adaptive"`` (default; error-controlled Heun-Euler, see
-        :mod:`~rheoframe.models.vertex.dynamics`) or ``"paper"`` (explicit Euler with
-        ``dt = dt_tilde l_min / F_max``, exactly the paper's).
+        :mod:`~rheoframe.models.vertex.dynamics`), ``"paper"`` (explicit Euler with
+        ``dt = dt_tilde l_min / F_max``, exactly the paper's) or ``"rkc"`` (error-controlled
+        Runge-Kutta-Chebyshev, :mod:`~rheoframe.models.vertex.rkc`).
     position_tol : float
-        Local error allowed per adaptive step, in length units (> 0; default ``1e-4``).
+        Local error allowed per adaptive or ``rkc`` step, in length units (> 0; default ``1e-4``).
     move_fraction : float
         In one adaptive step no edge shrinks by more than this fraction of its length, to
         first order (0 < move_fraction <= 0.5; default 0.5).
@@ -56,7 +57,7 @@ class VertexParameters:
         Upper bound on a step of the ``"paper"`` scheme (> 0), in time units; the first
         adaptive step tries it.
     dt : float or None
-        Fixed step (> 0, explicit Euler under either scheme), or ``None``.
+        Fixed step (> 0, explicit Euler under any scheme), or ``None``.
     """
 
     p0: float
@@ -97,8 +98,10 @@ class VertexParameters:
             object.__setattr__(self, name, float(value))
         if self.l_new <= self.l_c:
             raise ValueError(f"l_new must be > l_c = {self.l_c}, got {self.l_new}")
-        if self.scheme not in ("adaptive", "paper"):
-            raise ValueError(f"scheme must be 'adaptive' or 'paper', got {self.scheme!r}")
+        if self.scheme not in ("adaptive", "paper", "rkc"):
+            raise ValueError(
+                f"scheme must be 'adaptive', 'paper' or 'rkc', got {self.scheme!r}"
+            )
         if not (np.isfinite(self.move_fraction) and 0 < self.move_fraction <= 0.5):
             raise ValueError(f"move_fraction must be in (0, 0.5], got {self.move_fraction!r}")
         object.__setattr__(self, "move_fraction", float(self.move_fraction))

@@ -51,7 +51,7 @@ def _deferred_sigint():
 
 
 #: Header keys that may differ between a checkpoint and the run resuming it.
-_VOLATILE = ("times", "format", "counters", "rest_state", "dt_next")
+_VOLATILE = ("times", "format", "counters", "rest_state", "dt_next", "rho")
 
 
 def _record(system: System, time: float, t1_count: int, steps: int, orientation: str) -> dict:
@@ -153,6 +153,7 @@ def run_shear(
         _, time, saved, old = resumed
         t1_count, steps, n_rows = old["counters"]
         system.dt_next = float(old.get("dt_next", system.dt_next))
+        system.rho, system.rho_age = old.get("rho", (system.rho, system.rho_age))
         rows = [{k: saved[k][i] for k in saved} for i in range(n_rows)]
         resumed_from = n_rows
     start = _clock.perf_counter()
@@ -167,6 +168,7 @@ def run_shear(
         records = {k: np.array([r[k] for r in rows]) for k in rows[0]} if rows else {}
         meta = dict(header, counters=[int(t1_count), int(steps), len(rows)])
         meta["dt_next"] = float(system.dt_next)
+        meta["rho"] = [float(system.rho), int(system.rho_age)]
         save_checkpoint(checkpoint, system.tissue, time, records, meta)
 
     if checkpoint is not None and resumed is None:

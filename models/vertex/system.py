@@ -34,7 +34,11 @@ class System:
     pass_id : int
         Number of T1 passes run so far (only ever compared with ``work.stamp``).
     dt_next : float
-        Step the adaptive scheme tries next (part of the state: checkpoints keep it).
+        Step the adaptive and ``rkc`` schemes try next (part of the state: checkpoints keep
+        it).
+    rho, rho_age : float, int
+        The ``rkc`` scheme's spectral-radius estimate and the accepted steps left before it
+        is re-estimated (0: at the next step); part of the state like ``dt_next``.
     """
 
     def __init__(self, tissue: Tissue, parameters: VertexParameters) -> None:
@@ -56,7 +60,10 @@ class System:
         )
         self.pass_id = 0
         self.dt_next = parameters.dt_max
+        self.rho = 0.0
+        self.rho_age = 0
         self._scratch: tuple[np.ndarray, np.ndarray] | None = None
+        self._rkc_scratch: np.ndarray | None = None
 
     def scratch(self) -> tuple[np.ndarray, np.ndarray]:
         """Two (N_v, 2) work arrays for the adaptive scheme (start positions, velocities)."""
@@ -64,6 +71,15 @@ class System:
             shape = self.tissue.positions.shape
             self._scratch = (np.empty(shape), np.empty(shape))
         return self._scratch
+
+    def rkc_scratch(self) -> np.ndarray:
+        """(7, N_v, 2) work arrays for the ``rkc`` scheme; the last is the power iteration's
+        fixed pseudo-random start vector (seed 0)."""
+        shape = self.tissue.positions.shape
+        if self._rkc_scratch is None or self._rkc_scratch.shape[1:] != shape:
+            self._rkc_scratch = np.empty((7, *shape))
+            self._rkc_scratch[6] = np.random.default_rng(0).standard_normal(shape)
+        return self._rkc_scratch
 
     @property
     def mesh(self) -> Mesh:

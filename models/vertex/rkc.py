@@ -1,0 +1,259 @@
+"""Second-order Runge-Kutta-Chebyshev stepping (``scheme="rkc"``) of the overdamped dynamics.
+
+``dx_n/dt = v_n(x, t) = F_n(x) / zeta + gd(t) y_n x_hat`` is stiff: explicit Euler is stable
+only for ``dt < 2 / rho`` with ``rho`` the spectral radius of the velocity Jacobian (about
+12-20 here), however slowly the tissue deforms.  The damped RKC2 scheme of Sommeijer, Shampine
+and Verwer (J. Comput. Appl. Math. 88, 315 (1997); damping ``eps = 2/13``) with ``s`` stages
+is stable for ``dt rho <= beta(s) ~ 0.65 s^2``, so its cost per unit time falls like
+``sqrt(rho / dt)`` when the accuracy allows long steps.
+
+- ``s = 1 + floor(sqrt(1 + 1.54 dt rho))`` (at least 2, at most ``_MAX_STAGES``; a step
+  that would need more is shortened to fit);
+- ``rho`` is estimated by a nonlinear power iteration on finite differences of the
+  velocity, ``(v(x + d) - v(x)) / |d|`` with ``|d|_max = 1e-6`` (length units), from a fixed
+  pseudo-random start vector, to 0.1 % (at most 50 iterations), times 1.2; it is re-estimated
+  every ``_RHO_EVERY`` accepted steps and after every rejected one (``rho`` and its age are
+  part of the state, so resumed and chunked runs stay bit for bit);
+- the local error is the RKC estimate ``max_n |0.8 (x_n - x_n+1) + 0.4 dt (v_n + v_n+1)|``
+  (third order in ``dt``), kept below ``position_tol``; the next step is
+  ``dt 0.8 (tol / err)^(1/3)`` times the last (at most 3x, and not larger right after a
+  rejected step); the velocity at the new positions is the next step's first stage;
+- as in ``"adaptive"``, T1s are resolved at step boundaries and a step is capped so that no
+  edge shrinks by more than ``move_fraction`` of its length (to first order), the box strain
+  advances exactly and the stages sit at the strains of their times.
+
+Intermediate stages are not wrapped into the box (the affine velocity ``gd y`` must see a
+continuous ``y``; the sheared minimum image handles positions slightly outside); the accepted
+positions are.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._jit import kernel
+from .energy import compute_forces
+from .geometry import shrink_cap, wrap_positions
+from .t1 import resolve_t1
+
+__all__ = ["advance_rkc"]
+
+_MAX_STAGES = 200
+_RHO_EVERY = 25
+_OK, _INVERTED, _NONFINITE = 0, 1, 2
+
+
+@kernel
+def _strain_at(strain, time, t, rate, frequency):
+    """Box strain and rate at time ``t`` from ``strain`` at ``time`` (exact)."""
+    if frequency > 0.0:
+        s = strain + rate / frequency * (np.sin(frequency * t) - np.sin(frequency * time))
+        return s, rate * np.cos(frequency * t)
+    return strain + rate * (t - time), rate
+
+
+@kernel
+def _velocity(mesh, lx, ly, strain, gd, targets, work, inv_zeta, ypos, out):
+    """Velocity ``F / zeta + gd y x_hat`` at ``mesh.pos`` into ``out``; the affine term uses
+    ``ypos[:, 1]`` (the unwrapped positions).  Returns ``ok`` (finite, no inverted cell)."""
+    lmin, fmax, amin = compute_forces(mesh, lx, ly, (strain * ly) % lx, targets, work)
+    if not (np.isfinite(fmax) and amin > 0.0):
+        return False
+    force = work.force
+    for v in range(out.shape[0]):
+        out[v, 0] = force[v, 0] * inv_zeta + gd * ypos[v, 1]
+        out[v, 1] = force[v, 1] * inv_zeta
+    return True
+
+
+@kernel
+def _spectral_radius(mesh, lx, ly, strain, gd, targets, work, inv_zeta, x0, v0, z, dz, w):
+    """Largest |eigenvalue| of the velocity Jacobian at ``x0`` (``v0 = v(x0)``), by a
+    nonlinear power iteration from ``z``; leaves ``mesh.pos = x0``."""
+    pos = mesh.pos
+    nv = pos.shape[0]
+    amp = 0.0
+    for v in range(nv):
+        amp = max(amp, abs(z[v, 0]), abs(z[v, 1]))
+    for v in range(nv):
+        dz[v, 0] = 1e-6 * z[v, 0] / amp
+        dz[v, 1] = 1e-6 * z[v, 1] / amp
+    rho = 0.0
+    for it in range(50):
+        for v in range(nv):
+            pos[v, 0] = x0[v, 0] + dz[v, 0]
+            pos[v, 1] = x0[v, 1] + dz[v, 1]
+        if not _velocity(mesh, lx, ly, strain, gd, targets, work, inv_zeta, pos, w):
+            break
+        num = den = amp = 0.0
+        for v in range(nv):
+            w[v, 0] -= v0[v, 0]
+            w[v, 1] -= v0[v, 1]
+            num += w[v, 0] * w[v, 0] + w[v, 1] * w[v, 1]
+            den += dz[v, 0] * dz[v, 0] + dz[v, 1] * dz[v, 1]
+            amp = max(amp, abs(w[v, 0]), abs(w[v, 1]))
+        new = np.sqrt(num / den)
+        if amp == 0.0:
+            break
+        for v in range(nv):
+            dz[v, 0] = 1e-6 * w[v, 0] / amp
+            dz[v, 1] = 1e-6 * w[v, 1] / amp
+        done = it > 0 and abs(new - rho) <= 1e-3 * new
+        rho = new
+        if done:
+            break
+    for v in range(nv):
+        pos[v, 0] = x0[v, 0]
+        pos[v, 1] = x0[v, 1]
+    return 1.2 * rho
+
+
+@kernel
+def advance_rkc(
+    mesh, lx, ly, targets, rule, work, strain, time, t_end, rate, frequency, zeta, tol, dt,
+    rho, age, move_fraction, max_steps, pass_id, scratch,
+):  # fmt: skip
+    """Integrate to ``t_end`` (or ``max_steps`` steps); returns ``(strain, time, steps, n_t1,
+    pass_id, dt, rho, age, status)``.  ``scratch`` is (7, N_v, 2): start positions, start
+    velocities, two stage arrays, a velocity and two power-iteration arrays (the last
+    holding the fixed start vector)."""
+    steps = 0
+    n_t1 = 0
+    inv_zeta = 1.0 / zeta
+    pos = mesh.pos
+    nv = pos.shape[0]
+    x0, v0, yjm2, yj, fj, dz = (
+        scratch[0], scratch[1], scratch[2], scratch[3], scratch[4], scratch[5]
+    )  # fmt: skip
+    z = scratch[6]
+    lmin, fmax, amin = compute_forces(mesh, lx, ly, (strain * ly) % lx, targets, work)
+    rejected = False
+    while time < t_end and steps < max_steps:
+        offset = (strain * ly) % lx
+        lmin, fmax, amin, done, pass_id = resolve_t1(
+            mesh, lx, ly, offset, targets, rule, work, pass_id, lmin, fmax, amin
+        )
+        n_t1 += done
+        if not np.isfinite(fmax):
+            return strain, time, steps, n_t1, pass_id, dt, rho, age, _NONFINITE
+        if amin <= 0.0:
+            return strain, time, steps, n_t1, pass_id, dt, rho, age, _INVERTED
+        gd0 = rate * np.cos(frequency * time) if frequency > 0.0 else rate
+        force = work.force
+        for v in range(nv):
+            x0[v, 0] = pos[v, 0]
+            x0[v, 1] = pos[v, 1]
+            v0[v, 0] = force[v, 0] * inv_zeta + gd0 * pos[v, 1]
+            v0[v, 1] = force[v, 1] * inv_zeta
+        dt = min(dt, shrink_cap(mesh, lx, ly, offset, force, inv_zeta, gd0, move_fraction))
+        if age <= 0:
+            rho = _spectral_radius(
+                mesh, lx, ly, strain, gd0, targets, work, inv_zeta, x0, v0, z, dz, fj
+            )
+            age = _RHO_EVERY
+        while True:
+            h_max = (_MAX_STAGES**2 - 2.0) / (1.54 * rho) if rho > 0.0 else np.inf
+            dt = min(dt, h_max)
+            last = time + dt >= t_end
+            h = t_end - time if last else dt
+            s = max(2, 1 + int(np.sqrt(1.0 + 1.54 * h * rho)))
+            ok = _rkc_step(
+                mesh, lx, ly, targets, work, inv_zeta, strain, time, h, rate, frequency, s,
+                x0, v0, yjm2, fj,
+            )  # fmt: skip
+            strain1, gd1 = _strain_at(strain, time, time + h, rate, frequency)
+            # pos = unwrapped x_n+1; forces on the wrapped positions, as a resumed run sees them
+            for v in range(nv):
+                yj[v, 0] = pos[v, 0]
+                yj[v, 1] = pos[v, 1]
+            wrap_positions(pos, lx, ly, (strain1 * ly) % lx)
+            err = np.inf
+            if ok:
+                lmin, fmax, amin = compute_forces(mesh, lx, ly, (strain1 * ly) % lx, targets, work)
+                if np.isfinite(fmax) and amin > 0.0:
+                    err2 = 0.0
+                    for v in range(nv):
+                        ex = 0.8 * (x0[v, 0] - yj[v, 0]) + 0.4 * h * (
+                            v0[v, 0] + force[v, 0] * inv_zeta + gd1 * yj[v, 1]
+                        )
+                        ey = 0.8 * (x0[v, 1] - yj[v, 1]) + 0.4 * h * (
+                            v0[v, 1] + force[v, 1] * inv_zeta
+                        )
+                        err2 = max(err2, ex * ex + ey * ey)
+                    err = np.sqrt(err2)
+            if err <= tol:
+                if not last or h >= dt:
+                    grow = 3.0 if err == 0.0 else min(3.0, 0.8 * (tol / err) ** (1.0 / 3.0))
+                    dt *= min(grow, 1.0) if rejected else grow
+                rejected = False
+                strain = strain1
+                time = t_end if last else time + h
+                steps += 1
+                age -= 1
+                break
+            work.counters[1] += 1
+            for v in range(nv):
+                pos[v, 0] = x0[v, 0]
+                pos[v, 1] = x0[v, 1]
+            dt = h * (0.2 if not np.isfinite(err) else max(0.2, 0.8 * (tol / err) ** (1.0 / 3.0)))
+            if not rejected:  # the instability may come from an underestimated rho
+                rho = _spectral_radius(
+                    mesh, lx, ly, strain, gd0, targets, work, inv_zeta, x0, v0, z, dz, fj
+                )
+                age = _RHO_EVERY
+            rejected = True
+    return strain, time, steps, n_t1, pass_id, dt, rho, age, _OK
+
+
+@kernel
+def _rkc_step(
+    mesh, lx, ly, targets, work, inv_zeta, strain, time, h, rate, frequency, s, x0, v0,
+    yjm2, fj,
+):  # fmt: skip
+    """One damped RKC2 step of ``s`` stages from ``(x0, v0)``; leaves ``x_n+1`` (unwrapped)
+    in ``mesh.pos``.  Returns False if a stage has a non-finite force or an inverted cell."""
+    pos = mesh.pos  # holds Y_{j-1}
+    nv = pos.shape[0]
+    w0 = 1.0 + 2.0 / (13.0 * s * s)
+    temp1 = w0 * w0 - 1.0
+    temp2 = np.sqrt(temp1)
+    arg = s * np.log(w0 + temp2)
+    w1 = np.sinh(arg) * temp1 / (np.cosh(arg) * s * temp2 - w0 * np.sinh(arg))
+    bjm1 = 1.0 / (4.0 * w0 * w0)
+    bjm2 = bjm1
+    mus = w1 * bjm1
+    for v in range(nv):
+        yjm2[v, 0] = x0[v, 0]
+        yjm2[v, 1] = x0[v, 1]
+        pos[v, 0] = x0[v, 0] + h * mus * v0[v, 0]
+        pos[v, 1] = x0[v, 1] + h * mus * v0[v, 1]
+    thjm2, thjm1 = 0.0, mus
+    zjm1, zjm2, dzjm1, dzjm2, d2zjm1, d2zjm2 = w0, 1.0, 1.0, 0.0, 0.0, 0.0
+    for _ in range(2, s + 1):
+        zj = 2.0 * w0 * zjm1 - zjm2
+        dzj = 2.0 * w0 * dzjm1 - dzjm2 + 2.0 * zjm1
+        d2zj = 2.0 * w0 * d2zjm1 - d2zjm2 + 4.0 * dzjm1
+        bj = d2zj / (dzj * dzj)
+        ajm1 = 1.0 - zjm1 * bjm1
+        mu = 2.0 * w0 * bj / bjm1
+        nu = -bj / bjm2
+        mus = mu * w1 / w0
+        stage_strain, gd = _strain_at(strain, time, time + h * thjm1, rate, frequency)
+        if not _velocity(mesh, lx, ly, stage_strain, gd, targets, work, inv_zeta, pos, fj):
+            return False
+        c0 = 1.0 - mu - nu
+        for v in range(nv):
+            for k in range(2):
+                y = (
+                    mu * pos[v, k] + nu * yjm2[v, k] + c0 * x0[v, k]
+                    + h * mus * (fj[v, k] - ajm1 * v0[v, k])
+                )  # fmt: skip
+                yjm2[v, k] = pos[v, k]
+                pos[v, k] = y
+        thj = mu * thjm1 + nu * thjm2 + mus * (1.0 - ajm1)
+        thjm2, thjm1 = thjm1, thj
+        bjm2, bjm1 = bjm1, bj
+        zjm2, zjm1 = zjm1, zj
+        dzjm2, dzjm1 = dzjm1, dzj
+        d2zjm2, d2zjm1 = d2zjm1, d2zj
+    return True
