@@ -20,7 +20,10 @@ is stable for ``dt rho <= beta(s) ~ 0.65 s^2``, so its cost per unit time falls 
   rejected step); the velocity at the new positions is the next step's first stage;
 - as in ``"adaptive"``, T1s are resolved at step boundaries and a step is capped so that no
   edge shrinks by more than ``move_fraction`` of its length (to first order), the box strain
-  advances exactly and the stages sit at the strains of their times.
+  advances exactly and the stages sit at the strains of their times;
+- a step is also capped so that no shrinking edge longer than ``l_c`` passes below
+  ``(1 - 1e-3) l_c`` (to first order): its T1 check comes just after it crosses ``l_c``, not
+  up to one long step later.
 
 Intermediate stages are not wrapped into the box (the affine velocity ``gd y`` must see a
 continuous ``y``; the sheared minimum image handles positions slightly outside); the accepted
@@ -33,13 +36,14 @@ import numpy as np
 
 from ._jit import kernel
 from .energy import compute_forces
-from .geometry import shrink_cap, wrap_positions
+from .geometry import min_image, shrink_cap, wrap_positions
 from .t1 import resolve_t1
 
 __all__ = ["advance_rkc"]
 
 _MAX_STAGES = 200
 _RHO_EVERY = 25
+_LAND = 1e-3
 _OK, _INVERTED, _NONFINITE = 0, 1, 2
 
 
@@ -50,6 +54,33 @@ def _strain_at(strain, time, t, rate, frequency):
         s = strain + rate / frequency * (np.sin(frequency * t) - np.sin(frequency * time))
         return s, rate * np.cos(frequency * t)
     return strain + rate * (t - time), rate
+
+
+@kernel
+def _t1_event_cap(mesh, lx, ly, offset, force, inv_zeta, gd, l_c):
+    """Largest step that brings no shrinking edge longer than ``l_c`` below
+    ``(1 - _LAND) l_c``, to first order: its T1 check comes just after it crosses ``l_c``."""
+    pos = mesh.pos
+    neighbors = mesh.vertex_neighbors
+    cap = np.inf
+    target = (1.0 - _LAND) * l_c
+    for a in range(pos.shape[0]):
+        for k in range(3):
+            b = neighbors[a, k]
+            if b < a:
+                continue
+            ex, ey = min_image(pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1], lx, ly, offset)
+            l2 = ex * ex + ey * ey
+            if l2 <= l_c * l_c:
+                continue
+            rate = (  # l dl/dt
+                ex * ((force[b, 0] - force[a, 0]) * inv_zeta + gd * ey)
+                + ey * (force[b, 1] - force[a, 1]) * inv_zeta
+            )
+            if rate < 0.0:
+                length = np.sqrt(l2)
+                cap = min(cap, (length - target) * length / -rate)
+    return cap
 
 
 @kernel
@@ -146,6 +177,7 @@ def advance_rkc(
             v0[v, 0] = force[v, 0] * inv_zeta + gd0 * pos[v, 1]
             v0[v, 1] = force[v, 1] * inv_zeta
         dt = min(dt, shrink_cap(mesh, lx, ly, offset, force, inv_zeta, gd0, move_fraction))
+        dt = min(dt, _t1_event_cap(mesh, lx, ly, offset, force, inv_zeta, gd0, rule.l_c))
         if age <= 0:
             rho = _spectral_radius(
                 mesh, lx, ly, strain, gd0, targets, work, inv_zeta, x0, v0, z, dz, fj

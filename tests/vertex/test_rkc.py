@@ -169,3 +169,26 @@ def test_rkc_resume_is_bit_for_bit_from_a_mid_chunk_checkpoint(tmp_path, monkeyp
     assert resumed.info["resumed_from"] == 6
     for name in full.fields:
         np.testing.assert_array_equal(resumed[name], full[name])
+
+
+def _first_t1_time(model, rate, t_end):
+    """Start time of the step whose T1 pass makes the first T1, and the steps taken."""
+    system, time, steps = model.system(), 0.0, 0
+    while time < t_end:
+        start = time
+        time, _, n_t1 = advance(system, time, t_end, rate, max_steps=1)
+        steps += 1
+        if n_t1:
+            return start, steps
+    pytest.fail("no T1")
+
+
+def test_t1_comes_when_the_edge_crosses_l_c_despite_long_steps():
+    """Slow shear of a 32-cell solid (gd = 1e-3): the first T1 comes at the paper scheme's
+    time to within 0.05, although rkc's steps average several time units: the step is capped
+    to land a shrinking edge just below l_c (without the cap it comes 0.25 late)."""
+    kw = dict(p0=3.8, n_cells=32, seed=1)
+    paper, _ = _first_t1_time(VertexModel(**kw, scheme="paper"), 1e-3, 200.0)
+    rkc, steps = _first_t1_time(VertexModel(**kw, scheme="rkc"), 1e-3, 200.0)
+    assert paper / steps > 2.0  # long steps
+    assert abs(rkc - paper) < 0.05, (rkc, paper)
