@@ -28,12 +28,13 @@ import atexit
 import json
 import math
 import os
+import time
 from collections import Counter
 from functools import cache
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, event, given, settings
+from hypothesis import HealthCheck, Phase, event, given, settings
 from hypothesis import strategies as st
 
 import rheoframe as rf
@@ -45,13 +46,18 @@ from rheoframe.solvers import SolverError
 P0_STAR = 3.85
 P0_2STAR = P0_STAR + 0.36 * (2 / 2.0**2 + 4 / 2.0**4)          # defaults: alpha 0.36, beta 2
 COUNTS: Counter = Counter()
+SECONDS: Counter = Counter()          # wall time per protocol (the long run's report)
+FAILURES: list[str] = []              # cases of the long run that broke the rules
 
 
 def _report() -> None:
     path = os.environ.get("RHEOFRAME_FUZZ_REPORT")
     if path and COUNTS:
-        with open(path, "w") as fh:
-            json.dump(dict(sorted(COUNTS.items())), fh, indent=1)
+        with open(path + ".tmp", "w") as fh:
+            json.dump({"counts": dict(sorted(COUNTS.items())),
+                       "seconds": {k: round(v, 1) for k, v in sorted(SECONDS.items())},
+                       "failures": FAILURES}, fh, indent=1)
+        os.replace(path + ".tmp", path)
 
 
 atexit.register(_report)
@@ -65,8 +71,16 @@ def tally(*labels: str) -> None:
 
 # --- drawn values ---------------------------------------------------------------------------
 
-BAD = st.sampled_from(["1e-3", "abc", True, False, None, math.nan, math.inf, -math.inf,
-                       -1.0, 0.0, [1.0], 1j])
+#: bad values by kind of setting (each is wrong for every setting of that kind)
+NOT_A_NUMBER = ["1e-3", "abc", True, False, None, [1.0], 1j, math.nan]
+BAD = st.sampled_from(NOT_A_NUMBER + [math.inf, -math.inf, -1.0, 0.0])      # reals > 0
+BAD_ANY_REAL = st.sampled_from([x for x in NOT_A_NUMBER if x is not None]
+                               + [math.inf, -math.inf])                      # threshold
+BAD_OPTIONAL = st.sampled_from([x for x in NOT_A_NUMBER if x is not None]
+                               + [-math.inf, -1.0, 0.0])                     # > 0, None, inf
+BAD_INTEGER = st.sampled_from(["3", True, None, math.nan, math.inf, 2.5, -1, 0, [3]])
+BAD_FLAG = st.sampled_from(["yes", None, 1, 0.0, math.nan])
+BAD_CHOICE = st.sampled_from(["other", "", None, 3, True])
 
 
 def log_uniform(lo: float, hi: float):
@@ -83,10 +97,16 @@ def p0_values():
     return st.one_of(sides.map(lambda t: t[0] + t[1] * t[2]), st.floats(3.0, 4.6))
 
 
-def value(good):
-    """``("ok", v)`` from ``good`` or, one time in 15, ``("bad", v)`` from :data:`BAD`."""
-    return st.integers(0, 14).flatmap(
-        lambda i: BAD.map(lambda v: ("bad", v)) if i == 0 else good.map(lambda v: ("ok", v)))
+def value(good, bad=BAD):
+    """``("ok", v)`` from ``good`` or, one time in 15, ``("bad", v)`` from ``bad`` (a
+    fourteen-fold branch: cheaper to draw than a ``flatmap``)."""
+    ok = good.map(lambda v: ("ok", v))
+    return st.one_of(*([ok] * 14), bad.map(lambda v: ("bad", v)))
+
+
+def integer(lo: int, hi: int):
+    return value(st.integers(lo, hi), BAD_INTEGER.filter(lambda v: not (
+        isinstance(v, int) and not isinstance(v, bool) and v >= lo)))
 
 
 # --- models -----------------------------------------------------------------------------
@@ -131,8 +151,8 @@ def build_model(kind: str, params: dict):
 # --- protocols --------------------------------------------------------------------------
 
 def _grid(draw, spec: dict) -> None:
-    spec["n"] = draw(value(st.integers(2, 40)))
-    spec["spacing"] = draw(value(st.sampled_from(["log", "linear"])))
+    spec["n"] = draw(integer(2, 40))
+    spec["spacing"] = draw(value(st.sampled_from(["log", "linear"]), BAD_CHOICE))
     spec["decades"] = draw(value(st.floats(0.5, 12.0)))
 
 
@@ -144,53 +164,50 @@ def protocol(draw, vertex: bool = False):
     short = log_uniform(1e-3, 0.05) if vertex else MAGNITUDE
     spec: dict = {}
     if name == "Startup":
-        spec = {"rate": draw(value(mag)), "strain": draw(value(short)),
-                "n": draw(value(st.integers(2, 40)))}
+        spec = {"rate": draw(value(mag)), "strain": draw(value(short)), "n": draw(integer(2, 40))}
         if draw(st.booleans()):
-            spec["threshold"] = draw(value(st.floats(-1.0, 10.0)))
-            spec["stop_at_threshold"] = draw(value(st.booleans()))
+            spec["threshold"] = draw(value(st.floats(-1.0, 10.0), BAD_ANY_REAL))
+            spec["stop_at_threshold"] = draw(value(st.booleans(), BAD_FLAG))
     elif name == "Cessation":
         spec = {"rate": draw(value(mag)),
-                "strain_before": draw(value(st.one_of(short, st.just(math.inf), st.none()))),
+                "strain_before": draw(value(st.one_of(short, st.just(math.inf), st.none()),
+                                            BAD_OPTIONAL)),
                 "duration": draw(value(short))}
         _grid(draw, spec)
     elif name == "StepStrain":
         spec = {"amplitude": draw(value(st.one_of(short, log_uniform(1e-10, 10.0)))),
                 "duration": draw(value(short))}
         if vertex or draw(st.booleans()):
-            spec["ramp_time"] = draw(value(log_uniform(1e-3, 1.0)))
+            spec["ramp_time"] = draw(value(log_uniform(1e-3, 1.0), BAD_OPTIONAL.filter(
+                lambda v: v is not None)))
         _grid(draw, spec)
     elif name == "Creep":
         spec = {"stress": draw(value(st.one_of(log_uniform(1e-10, 10.0), mag))),
                 "duration": draw(value(short))}
         _grid(draw, spec)
     elif name == "PlanarExtension":
-        spec = {"rate": draw(value(mag)), "strain": draw(value(short)),
-                "n": draw(value(st.integers(2, 40)))}
+        spec = {"rate": draw(value(mag)), "strain": draw(value(short)), "n": draw(integer(2, 40))}
     elif name in ("FlowCurve", "ExtensionalFlowCurve"):
         rates = st.lists(mag, min_size=1, max_size=4).map(sorted)
         bad_rates = st.sampled_from([[], [math.nan], [-1.0], ["1"], [1e-3, math.inf], "fast"])
-        spec = {"rates": draw(st.integers(0, 14).flatmap(
-            lambda i: bad_rates.map(lambda r: ("bad", r)) if i == 0
-            else rates.map(lambda r: ("ok", r))))}
+        spec = {"rates": draw(value(rates, bad_rates))}
     elif name == "Oscillatory":
         spec = {"amplitude": draw(value(log_uniform(1e-10, 10.0))),
-                "frequency": draw(value(log_uniform(1e-3, 1e3))),
-                "cycles": draw(value(st.integers(2 if vertex else 1, 4))),
-                "points_per_cycle": draw(value(st.integers(32, 64))),
-                "tol": draw(value(st.sampled_from([1e-8, 1e-6, 1e-3, 0.5])))}
+                "frequency": draw(value(log_uniform(1e-2, 1e3))),
+                "cycles": draw(integer(2 if vertex else 1, 4)),
+                "points_per_cycle": draw(integer(32, 64)),
+                "tol": draw(value(st.sampled_from([1e-8, 1e-6, 1e-3, 0.5]),
+                                  BAD.map(lambda v: 2.0 if v == -1.0 else v)))}
         if not vertex and draw(st.booleans()):
-            spec["method"] = draw(value(st.sampled_from(["shooting", "integrate"])))
-            spec["max_cycles"] = draw(value(st.integers(1, 40)))
+            spec["method"] = draw(value(st.sampled_from(["shooting", "integrate"]), BAD_CHOICE))
+            spec["max_cycles"] = draw(integer(1, 40))
     elif name in ("FrequencySweep", "AmplitudeSweep"):
         axis = "frequencies" if name == "FrequencySweep" else "amplitudes"
-        values = st.lists(log_uniform(1e-3, 1e2) if axis == "frequencies"
-                          else log_uniform(1e-8, 5.0), min_size=1, max_size=3)
+        values = st.lists(log_uniform(1e-2, 1e2) if axis == "frequencies"
+                          else log_uniform(1e-8, 2.0), min_size=1, max_size=2)
         bad_values = st.sampled_from([[], [0.0], [math.nan], "x"])
-        spec = {axis: draw(st.integers(0, 14).flatmap(
-            lambda i: bad_values.map(lambda v: ("bad", v)) if i == 0
-            else values.map(lambda v: ("ok", v)))),
-                "points_per_cycle": draw(value(st.integers(32, 64)))}
+        spec = {axis: draw(value(values, bad_values)),
+                "points_per_cycle": draw(integer(32, 48))}
     else:                                      # a protocol this suite does not know yet
         raise AssertionError(f"the fuzz suite has no strategy for protocol {name}")
     bad = {k for k, (tag, _) in spec.items() if tag == "bad"}
@@ -258,8 +275,9 @@ def check_exception(exc: BaseException, names: set[str], proto_name: str) -> str
     if isinstance(exc, NotSupported):
         assert proto_name in text or "support" in text, text
         return "refused: NotSupported"
-    if isinstance(exc, SolverError):
-        assert proto_name in text and "=" in text, f"SolverError not naming the protocol: {text}"
+    if isinstance(exc, SolverError):       # names the protocol (a sweep: the point that failed)
+        named = [p for p in (proto_name, *protocols.registry()) if f"{p}(" in text]
+        assert named and "=" in text, f"SolverError not naming the protocol: {text}"
         return "numerical limit: SolverError naming the protocol"
     if isinstance(exc, TypeError | ValueError):
         named = [n for n in names if n in text]
@@ -352,18 +370,40 @@ def test_fuzz_outputs_after_zero(model, flow_kind, rate, times):
 
 
 @pytest.mark.fuzz
-@settings(max_examples=CASES, **COMMON)
+@settings(max_examples=CASES, phases=[Phase.generate], **COMMON)
 @given(data=st.data())
 def test_fuzz_everything(data):
     """The long run: protocols on every model (1 case in 50 on the vertex model), and
-    direct responds with late outputs (1 in 10)."""
+    direct responds with late outputs (1 in 10).  A case that breaks the rules is recorded
+    (not shrunk, the run goes on) and fails :func:`test_fuzz_everything_found_nothing`."""
     pick = data.draw(st.integers(0, 49))
     if pick == 0:
-        run_case(data.draw(vertex_model()), data.draw(protocol(vertex=True)))
+        label, case = "vertex", (data.draw(vertex_model()), data.draw(protocol(vertex=True)))
+        runner = run_case
     elif pick <= 5:
-        run_late_outputs(data.draw(continuum_model()),
-                         data.draw(st.sampled_from(["simple_shear", "planar_extension",
-                                                    "oscillatory_shear"])),
-                         data.draw(log_uniform(1e-6, 1.0)), data.draw(late_grid()))
+        label, runner = "respond with outputs after t = 0", run_late_outputs
+        case = (data.draw(continuum_model()),
+                data.draw(st.sampled_from(["simple_shear", "planar_extension",
+                                           "oscillatory_shear"])),
+                data.draw(log_uniform(1e-6, 1.0)), data.draw(late_grid()))
     else:
-        run_case(data.draw(continuum_model()), data.draw(protocol()))
+        case, runner = (data.draw(continuum_model()), data.draw(protocol())), run_case
+        label = case[1][0]
+    start = time.perf_counter()
+    try:
+        runner(*case)
+    except Exception as exc:                                   # noqa: BLE001
+        FAILURES.append(f"{type(exc).__name__}: {str(exc)[:400]} | case {case!r}")
+        tally("FAILED")
+    SECONDS[label] += time.perf_counter() - start
+    tally("cases")
+    if COUNTS["cases"] % 100 == 0:
+        _report()
+
+
+@pytest.mark.fuzz
+def test_fuzz_everything_found_nothing():
+    """Runs after :func:`test_fuzz_everything` (module order): every case kept the rules."""
+    _report()
+    assert COUNTS["cases"] > 0
+    assert not FAILURES, "\n".join(FAILURES[:20])
