@@ -41,7 +41,8 @@ def check_material(protocol: Protocol, material) -> None:
 def _plain(value):
     """A setting as JSON/TOML-ready data."""
     if isinstance(value, np.ndarray):
-        return [_plain(x) for x in value.tolist()]
+        return value.tolist() if value.dtype.kind in "biuf" else [_plain(x) for x in
+                                                                    value.tolist()]
     if isinstance(value, list | tuple):
         return [_plain(x) for x in value]
     if isinstance(value, dict):

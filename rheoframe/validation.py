@@ -154,6 +154,14 @@ class RealArray:
     closed: str = ""
 
     def __call__(self, name: str, value) -> np.ndarray:
+        if (isinstance(value, np.ndarray) and value.ndim == 1 and value.size
+                and value.dtype.kind in "iuf"):
+            out = value.astype(float)          # the common case, checked at once
+            lo = out >= self.lower if self.closed in ("lower", "both") else out > self.lower
+            hi = out <= self.upper if self.closed in ("upper", "both") else out < self.upper
+            if np.all(np.isfinite(out) & lo & hi):
+                out.setflags(write=False)
+                return out
         if isinstance(value, str | bytes) or not isinstance(value, Sequence | np.ndarray):
             if _is_real(value):
                 value = [value]
