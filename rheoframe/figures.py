@@ -32,12 +32,14 @@ import numpy as np
 from .flow import Flow
 from .models import TissueModel
 from .protocols import FlowCurve, Startup
+from .solvers import Rosenbrock
 
 __all__ = ["Panel", "figure_data", "protocol_data", "layouts", "plot_panel", "plot_stack",
            "write_figures", "p0_colour", "LAYOUTS",
            "add_subparser", "main", "GAMMA_C_LEVEL", "FORMATS", "DEFAULT_DPI", "PAPER_COLOURS"]
 
 GAMMA_C_LEVEL = 1e-5
+GAMMA_C_RTOL = 1e-9    # solver rtol for locating gamma_c (see figure_data)
 FIG1_P0 = np.round(np.arange(3.80, 4.1001, 0.05), 2)
 FIG1B_P0 = np.round(np.arange(3.60, 4.1201, 0.02), 2)
 FIG2_P0 = np.round(np.arange(3.50, 4.0001, 0.05), 2)
@@ -155,7 +157,8 @@ def figure_data(n: int = 2001, solver=None, strain: float = 10.0) -> list[Panel]
     n : int
         Outputs per startup curve.
     solver : Solver, optional
-        Integrator (default: :class:`~rheoframe.solvers.Rosenbrock`).
+        Integrator (default: :class:`~rheoframe.solvers.Rosenbrock` at its default
+        ``rtol = 1e-7``, and at ``GAMMA_C_RTOL`` for the threshold strain ``gamma_c``).
     strain : float
         Final strain of the startup curves, dimensionless.
 
@@ -165,6 +168,11 @@ def figure_data(n: int = 2001, solver=None, strain: float = 10.0) -> list[Panel]
         Fig. 1a-c, then Fig. 2 (right column) and Fig. 3 (right column), top to bottom.
     """
     opts = {} if solver is None else {"solver": solver}
+    # gamma_c is located on the dense output of the step that crosses the threshold; on the
+    # solid side that step starts at rest and ends ~20x above the threshold, so its
+    # interpolation error (relative to the step's end) is ~20 rtol at the crossing: the
+    # event gets the tolerance that makes gamma_c as accurate as the curves (1e-6).
+    event_opts = {"solver": Rosenbrock(rtol=GAMMA_C_RTOL)} if solver is None else opts
     panels = []
     # Fig. 1: slow shear
     runs = [Startup(1e-6, strain, n).run(TissueModel(p0=p0), **opts) for p0 in FIG1_P0]
@@ -177,7 +185,7 @@ def figure_data(n: int = 2001, solver=None, strain: float = 10.0) -> list[Panel]
         m = TissueModel(p0=p0)
         g0.append(m.tangent_modulus(Flow.simple_shear(1e-6))[0, 1])
         r = Startup(1e-6, strain, 2, threshold=GAMMA_C_LEVEL, stop_at_threshold=True).run(
-            m, **opts)
+            m, **event_opts)
         gc.append(r.info["events"]["shear_stress"]["strain"])
     panels.append(Panel("fig1b_modulus_critical_strain",
                         r"Fig. 1b: $G_0$ (dashed), $\gamma_c$ (solid)",
