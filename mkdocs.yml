@@ -59,6 +59,7 @@ validation:
 nav:
   - Home: index.md
   - Tutorial: tutorial.md
+  - Architecture: architecture.md
   - Conventions: conventions.md
   - Protocols:
       - Oscillatory shear: oscillatory.md
@@ -68,10 +69,14 @@ nav:
       - Creep: creep.md
       - Planar extension: extension.md
   - Vertex model: vertex.md
+  - Sweeps: sweeps.md
+  - Fitting: fitting.md
+  - "The paper's loop": paper.md
   - Gallery: gallery.md
   - Benchmarks:
       - Work-precision: work_precision.md
       - Per-protocol timings: protocols_benchmark.md
+      - Against peers: peers.md
   - API reference:
       - api/index.md
       - Package: api/rheoframe.md
@@ -82,6 +87,9 @@ nav:
       - Writing models: api/model.md
       - Responses: api/response.md
       - Solvers: api/solvers.md
+      - Compiled-code cache: api/cache.md
+      - Sweeps: api/sweep.md
+      - Fitting: api/fit.md
       - Analysis: api/analysis.md
       - Figures: api/figures.md
       - Command line: api/cli.md
