@@ -61,6 +61,7 @@ nav:
   - Tutorial: tutorial.md
   - Architecture: architecture.md
   - Conventions: conventions.md
+  - Reliability: reliability.md
   - Protocols:
       - Oscillatory shear: oscillatory.md
       - LAOS analysis: laos.md
