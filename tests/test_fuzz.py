@@ -43,6 +43,10 @@ from rheoframe.material import NotSupported
 from rheoframe.models import FluidityMaxwell, Maxwell, TissueModel
 from rheoframe.solvers import SolverError
 
+# the protocols rheoframe ships (a tutorial or a user may register more)
+SHIPPED = sorted(n for n, c in protocols.registry().items()
+                 if c.__module__.startswith("rheoframe."))
+
 P0_STAR = 3.85
 P0_2STAR = P0_STAR + 0.36 * (2 / 2.0**2 + 4 / 2.0**4)          # defaults: alpha 0.36, beta 2
 COUNTS: Counter = Counter()
@@ -159,7 +163,7 @@ def _grid(draw, spec: dict) -> None:
 @st.composite
 def protocol(draw, vertex: bool = False):
     """``(name, settings, bad settings)``; ``vertex`` keeps the simulated time short."""
-    name = draw(st.sampled_from(sorted(protocols.registry())))
+    name = draw(st.sampled_from(SHIPPED))
     mag = log_uniform(1e-3, 1.0) if vertex else MAGNITUDE
     short = log_uniform(1e-3, 0.05) if vertex else MAGNITUDE
     spec: dict = {}

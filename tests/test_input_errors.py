@@ -87,7 +87,8 @@ def test_numpy_numbers_are_accepted():
 
 
 def test_not_a_material_is_a_type_error_for_every_protocol():
-    for name, cls in P.registry().items():
+    shipped = {n: c for n, c in P.registry().items() if c.__module__.startswith("rheoframe.")}
+    for name, cls in shipped.items():
         protocol = cls.from_dict({"name": name, **EXAMPLES[name]})
         with pytest.raises(TypeError, match=rf"^{name}\.run: material must be a rheoframe "
                                             r"Material.*'not a model'"):

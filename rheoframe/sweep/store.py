@@ -58,13 +58,20 @@ def _read_json(path: Path) -> dict | None:
 
 
 def _alive(pid: int) -> bool:
+    """Whether process ``pid`` of this host is running (a zombie, killed but not yet reaped
+    by its parent or by init, is not).
+    """
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
     except PermissionError:
         return True
-    return True
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:                      # no procfs (macOS) or gone meanwhile
+        return True
+    return stat.rsplit(")", 1)[-1].split()[0] != "Z"
 
 
 def open_store(root: str | Path) -> Store:
