@@ -30,6 +30,17 @@ __all__ = ["Protocol", "get", "registry", "check_material"]
 _REGISTRY: dict[str, type[Protocol]] = {}
 
 
+def check_duration(strain: float, rate: float, strain_name: str = "strain") -> None:
+    """``ValueError`` naming ``strain`` and ``rate`` where the duration ``strain / rate``
+    overflows (both are already finite and ``> 0``).
+    """
+    with np.errstate(over="ignore"):
+        duration = np.float64(strain) / np.float64(rate)
+    if not np.isfinite(duration):
+        raise ValueError(f"{strain_name} / rate = {strain:g} / {rate:g} overflows: the run's "
+                         f"duration must be a finite time (< {np.finfo(float).max:.3g})")
+
+
 def check_material(protocol: Protocol, material) -> None:
     """``TypeError`` unless ``material`` implements the material interface."""
     if not isinstance(material, Material):

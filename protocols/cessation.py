@@ -12,7 +12,7 @@ from rheoframe.flow import Flow, FlowHistory
 from rheoframe.response import Response
 from rheoframe.validation import Real
 
-from .base import Protocol, check_material
+from .base import Protocol, check_duration, check_material
 from .step_strain import GRID_RULES, last_state, plain_state, relaxation_times
 
 __all__ = ["Cessation"]
@@ -63,6 +63,11 @@ class Cessation(Protocol):
 
     rules = {"rate": Real(0.0), "strain_before": Real(0.0, optional=True, allow_inf=True),
              **GRID_RULES}
+
+    def check(self) -> None:
+        """A finite shear before the stop must last a finite time."""
+        if not self.steady:
+            check_duration(self.strain_before, self.rate, "strain_before")
 
     @property
     def steady(self) -> bool:

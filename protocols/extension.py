@@ -24,7 +24,7 @@ from rheoframe.response import FlowCurveResponse, Response
 from rheoframe.solvers import SolverError
 from rheoframe.validation import Integer, Real
 
-from .base import Protocol, check_material
+from .base import Protocol, check_duration, check_material
 from .flow_curve import FlowCurve
 
 __all__ = ["PlanarExtension", "ExtensionalFlowCurve", "extensional_viscosity"]
@@ -85,6 +85,10 @@ class PlanarExtension(Protocol):
     n: int = 2001
 
     rules = {"rate": Real(0.0), "strain": Real(0.0), "n": Integer(2)}
+
+    def check(self) -> None:
+        """The duration ``strain / rate`` must be a finite time."""
+        check_duration(self.strain, self.rate)
 
     @property
     def flow(self) -> Flow:

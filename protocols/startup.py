@@ -10,7 +10,7 @@ from rheoframe.flow import Flow
 from rheoframe.response import Response
 from rheoframe.validation import Flag, Integer, Real
 
-from .base import Protocol, check_material
+from .base import Protocol, check_duration, check_material
 
 __all__ = ["Startup"]
 
@@ -56,6 +56,7 @@ class Startup(Protocol):
         """Check the settings together: ``stop_at_threshold`` needs a ``threshold``."""
         if self.stop_at_threshold and self.threshold is None:
             raise ValueError("stop_at_threshold needs a threshold")
+        check_duration(self.strain, self.rate)
 
     @property
     def flow(self) -> Flow:

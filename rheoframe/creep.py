@@ -46,6 +46,8 @@ ROOT_RTOL = 1e-13       # |g(gd)| below ROOT_RTOL * (terms of g) counts as a roo
 BAUMGARTE = 10.0        # k times the duration of the run
 METHODS = ("LSODA", "Radau", "BDF")
 DIFFERENCE = 1e-7       # relative step of the one-sided differences in the Jacobian
+MAX_EVALUATIONS = 50_000  # right-hand sides + Jacobians per run (normal runs: < 3,000)
+BRENT_ITERATIONS = 200
 
 
 class CreepError(SolverError):
@@ -158,7 +160,12 @@ def _branch_root(g, g0: float, sign: float, scale: float, max_rate: float) -> fl
         if abs(f1) <= tol:
             return sign * x1
         if np.sign(f1) != np.sign(g0):
-            return sign * brentq(lambda x: g(sign * x), x0, x1, xtol=1e-300, rtol=1e-15)
+            root, _ = brentq(lambda x: g(sign * x), x0, x1, xtol=1e-300, rtol=1e-15,
+                             maxiter=BRENT_ITERATIONS, full_output=True, disp=False)
+            # Unconverged only for a vanishing rate (the bracket still far above xtol after
+            # BRENT_ITERATIONS halvings at most): the rate is then known to within a bracket
+            # of 2^-BRENT_ITERATIONS of the first, far below what g resolves.
+            return sign * root
         slope = (f1 - f0) / (x1 - x0)
         step = -f1 / slope if slope != 0 else np.inf
         x_new: float | None = x1 + step if 0 < step < np.inf else 2 * x1
@@ -182,12 +189,22 @@ class _Reduced:
     """
 
     def __init__(self, system, c: np.ndarray, stress: float, k: float, max_rate: float,
-                 who: str) -> None:
+                 who: str, max_evaluations: int = MAX_EVALUATIONS) -> None:
         self.system, self.c, self.stress, self.k = system, c, stress, k
         self.max_rate, self.who = max_rate, who
         self.work = c.copy()
         self.previous = 0.0
         self.m = system.size
+        self.evaluations, self.max_evaluations = 0, max_evaluations
+
+    def _count(self, t: float, y: np.ndarray) -> None:
+        """Bound the work: a ``CreepError`` naming ``t`` past ``max_evaluations`` calls."""
+        self.evaluations += 1
+        if self.evaluations > self.max_evaluations:
+            raise CreepError(f"{self.who}: gave up at t = {t:.6g} (strain {y[self.m]:.6g}) "
+                             f"after {self.max_evaluations} right-hand-side and Jacobian "
+                             f"evaluations (a run normally takes < 3000): the integrator "
+                             f"stalls; shorten the duration or loosen rtol")
 
     def _g(self, x: np.ndarray, rate: float) -> float:
         """``d Sigma_xy / dt + k (Sigma_xy - S0)`` at unknowns ``x`` and ``rate``."""
@@ -215,10 +232,12 @@ class _Reduced:
         return rate
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
+        self._count(t, y)
         rate = self.rate(t, y)
         return np.append(self._f(np.ascontiguousarray(y[:self.m]), rate), rate)
 
     def jacobian(self, t: float, y: np.ndarray) -> np.ndarray:
+        self._count(t, y)
         m = self.m
         x = np.ascontiguousarray(y[:m])
         rate = self.rate(t, y)
@@ -243,7 +262,8 @@ class _Reduced:
 
 
 def creep(model: ConstitutiveModel, stress: float, times, *, rtol: float = 1e-10,
-          method: str = "LSODA", max_rate: float = 1e9, label: str | None = None) -> Response:
+          method: str = "LSODA", max_rate: float = 1e9, label: str | None = None,
+          max_evaluations: int = MAX_EVALUATIONS) -> Response:
     """Creep of ``model`` under the shear stress ``stress`` switched on at ``t = 0`` from rest.
 
     Parameters
@@ -264,6 +284,9 @@ def creep(model: ConstitutiveModel, stress: float, times, *, rtol: float = 1e-10
         Rates beyond it (1/time) count as a divergence of the rate.
     label : str, optional
         Names the caller (a protocol) in error messages.
+    max_evaluations : int
+        Bound on the right-hand-side and Jacobian evaluations (normal runs take fewer than
+        3,000); past it the run stops with a ``CreepError`` naming the time reached.
 
     Returns
     -------
@@ -280,7 +303,8 @@ def creep(model: ConstitutiveModel, stress: float, times, *, rtol: float = 1e-10
         For a stress that is not finite and ``> 0``, bad ``times`` or an unknown method.
     CreepError
         If no step reaches ``stress`` at ``t = 0+``, if no rate holds ``Sigma_xy`` constant
-        (or it diverges) at some time, or if the integration fails; the time reached is named.
+        (or it diverges) at some time, if the integration fails or stalls past
+        ``max_evaluations``; the time reached is named.
 
     Notes
     -----
@@ -306,7 +330,7 @@ def creep(model: ConstitutiveModel, stress: float, times, *, rtol: float = 1e-10
     params = model.parameters
     system = system_for(model, flow, state, clock="time")
     reduced = _Reduced(system, parameter_vector(system, params, flow), stress,
-                       BAUMGARTE / times[-1], max_rate, who)
+                       BAUMGARTE / times[-1], max_rate, who, max_evaluations)
     y0 = np.append(to_unknowns(system, state, params, 1.0), g0)
     m = system.size
     size = np.abs(y0)

@@ -13,8 +13,13 @@ reference, tensor components as they are, no rate scaling).  A step is the limit
 with sympy, and integrates ``dy/ds = F(y)`` over ``[0, strain]``.  What survives the limit is
 the kinematics; what relaxes at a finite rate drops out.  For the tissue model, for instance,
 ``c = sigma + I`` maps affinely (``c -> F c F^T``), ``p`` grows by the strain and ``a`` tends
-to ``(2 beta / tau0)(1 - exp(-strain))``.  The relaxation terms being gone, the limit system
-is not stiff; it is integrated with DOP853 at ``rtol = 1e-12`` (through
+to ``(2 beta / tau0)(1 - exp(-strain))``.
+
+Where ``F`` is affine in ``y`` (``F = A y + b``, decided symbolically; every model shipped
+here), the step is the matrix exponential of the augmented system,
+``[y; 1](strain) = expm(strain [[A, b], [0, 0]]) [y; 1]`` (:func:`scipy.linalg.expm`): exact
+to round-off, no integration.  Otherwise the limit system, its relaxation terms gone, is not
+stiff; it is integrated with DOP853 at ``rtol = 1e-12`` (through
 :meth:`rheoframe.solvers.Scipy.integrate`).
 
 Only continuum models (:class:`~rheoframe.model.ConstitutiveModel`) have a symbolic law to
@@ -40,7 +45,7 @@ from .model import ConstitutiveModel
 from .solvers import Scipy, SolverError
 from .unknowns import Variable
 
-__all__ = ["StepSystem", "step_system", "instantaneous_step"]
+__all__ = ["StepSystem", "step_system", "instantaneous_step", "affine_step", "integrated_step"]
 
 RTOL = 1e-12      # relative tolerance of the limit integration
 ATOL = 1e-16      # absolute floor, far below any resolved field value
@@ -62,6 +67,9 @@ class StepSystem:
         ``F(y) = lim d y / d(strain)``, as printed by sympy.
     function : callable
         ``function(y, c) -> ndarray`` of shape ``(len(variables),)``: ``F`` numerically.
+    affine : callable or None
+        ``affine(c) -> (A, b)``, shapes ``(m, m)`` and ``(m,)``, where ``F(y) = A y + b``
+        identically in ``y``; ``None`` where ``F`` is not affine.
     """
 
     model: str
@@ -69,6 +77,7 @@ class StepSystem:
     parameters: tuple[str, ...]
     rhs: tuple[str, ...]
     function: Callable[[np.ndarray, np.ndarray], np.ndarray]
+    affine: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None
 
 
 @cache
@@ -96,8 +105,12 @@ def step_system(model_cls: type, shape: tuple = SIMPLE_SHEAR) -> StepSystem:
     def function(y: np.ndarray, cvec: np.ndarray) -> np.ndarray:
         return np.array(module.limit(y, cvec), dtype=float)
 
+    def affine(cvec: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        A, b = module.affine(cvec)
+        return np.array(A, dtype=float), np.array(b, dtype=float)
+
     return StepSystem(model_cls.__name__, variables, tuple(module.PARAMETERS),
-                      tuple(module.RHS), function)
+                      tuple(module.RHS), function, affine if module.AFFINE else None)
 
 
 def _limit_source(model_cls: type[ConstitutiveModel], shape: tuple) -> str:
@@ -129,6 +142,17 @@ def _limit_source(model_cls: type[ConstitutiveModel], shape: tuple) -> str:
     lines += [f"    {v} = y[{i}]" for i, v in enumerate(system.y)]
     lines += [f"    {k} = c[{i}]" for i, k in enumerate(parameters)]
     lines.append(f"    return [{', '.join(printer.doprint(e) for e in rhs)}]")
+    y = list(system.y)
+    jacobian = [[sp.simplify(sp.diff(e, v)) for v in y] for e in rhs]
+    affine = all(not (entry.free_symbols & set(y)) for row in jacobian for entry in row)
+    lines += ["", "", f"AFFINE = {affine}"]
+    if affine:                          # F = A y + b: print A and b = F(0)
+        offset = [sp.simplify(e.subs({v: 0 for v in y})) for e in rhs]
+        lines += ["", "", "def affine(c):"]
+        lines += [f"    {k} = c[{i}]" for i, k in enumerate(parameters)]
+        rows = ", ".join("[" + ", ".join(printer.doprint(e) for e in row) + "]"
+                         for row in jacobian)
+        lines.append(f"    return [{rows}], [{', '.join(printer.doprint(e) for e in offset)}]")
     return "\n".join(lines) + "\n"
 
 
@@ -187,13 +211,54 @@ def instantaneous_step(model: ConstitutiveModel, strain: float, *,
         raise ValueError(f"{model!r}: d {', '.join(bad)} / d strain diverges as the rate "
                          f"grows at these parameters; no instantaneous step, impose a finite "
                          f"ramp instead")
-    try:
-        end = Scipy("DOP853", rtol=RTOL, atol=ATOL).integrate(
-            lambda s, y: system.function(y, c), y0, np.array([0.0, float(strain)])).y[-1]
-    except SolverError as exc:
-        raise ValueError(f"{model!r}: the instantaneous step of strain {strain:g} failed: "
-                         f"{exc}") from None
+    if system.affine is not None:
+        end = affine_step(system, y0, c, float(strain))
+    else:
+        try:
+            end = integrated_step(system, y0, c, float(strain))
+        except SolverError as exc:
+            raise ValueError(f"{model!r}: the instantaneous step of strain {strain:g} "
+                             f"failed: {exc}") from None
     if not np.all(np.isfinite(end)):
         raise ValueError(f"{model!r}: the instantaneous step of strain {strain:g} is not "
                          f"finite")
     return layout.unpack(end, parameters)
+
+
+def affine_step(system: StepSystem, y0: np.ndarray, c: np.ndarray, strain: float) -> np.ndarray:
+    """``y(strain)`` of ``dy/ds = A y + b`` exactly: ``expm(strain [[A, b], [0, 0]]) [y0; 1]``.
+
+    Parameters
+    ----------
+    system : StepSystem
+        A limit system with ``system.affine`` (not ``None``).
+    y0 : ndarray, shape (m,)
+        Unknowns before the step.
+    c : ndarray
+        Parameter vector, in ``system.parameters`` order.
+    strain : float
+        Step amplitude (dimensionless).
+
+    Returns
+    -------
+    ndarray, shape (m,)
+    """
+    from scipy.linalg import expm
+
+    A, b = system.affine(c)  # type: ignore[misc]  # callers check it is not None
+    m = y0.size
+    augmented = np.zeros((m + 1, m + 1))
+    augmented[:m, :m] = A
+    augmented[:m, m] = b
+    return (expm(strain * augmented) @ np.append(y0, 1.0))[:m]
+
+
+def integrated_step(system: StepSystem, y0: np.ndarray, c: np.ndarray,
+                    strain: float) -> np.ndarray:
+    """``y(strain)`` of ``dy/ds = F(y)`` by DOP853 at ``rtol = RTOL`` (any limit system).
+
+    Same parameters and return as :func:`affine_step`; raises
+    :class:`~rheoframe.solvers.SolverError` if the integration fails.
+    """
+    return Scipy("DOP853", rtol=RTOL, atol=ATOL).integrate(
+        lambda s, y: system.function(y, c), y0, np.array([0.0, strain])).y[-1]

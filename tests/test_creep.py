@@ -14,7 +14,7 @@ import pytest
 from scipy.optimize import brentq
 
 import rheoframe as rf
-from rheoframe.creep import CreepError, step_for_stress
+from rheoframe.creep import CreepError, creep, step_for_stress
 from rheoframe.fields import Parameter, SymmetricTensor
 from rheoframe.model import ConstitutiveModel
 from rheoframe.models import FluidityMaxwell, Maxwell, TissueModel
@@ -217,3 +217,20 @@ def test_unsupportable_stresses_raise():
         rf.protocols.Creep(0.3, 100.0, n=21).run(m)
     r = rf.protocols.Creep(0.2, 100.0, n=21).run(m)
     assert r.rate[-1] == pytest.approx(0.2215641935722, rel=1e-8)
+
+
+@pytest.mark.parametrize("m, stress", [(FluidityMaxwell(), 0.5), (TissueModel(p0=3.7), 1e-3)],
+                         ids=["fluid", "solid-vanishing-rate"])
+def test_creep_work_is_bounded(m, stress):
+    """Durations of 1e300 stalled LSODA for minutes (a fuzz case), and a vanishing rate made
+    Brent's fallback raise a bare RuntimeError: both end in a CreepError naming the time."""
+    with pytest.raises(CreepError, match=r"Creep\(stress=.*gave up at t = .*evaluations"):
+        rf.protocols.Creep(stress, 1e300, n=40).run(m)
+
+
+def test_creep_evaluation_bound_is_a_parameter():
+    times = np.linspace(0.0, 10.0, 11)
+    r = creep(Maxwell(), 0.5, times)
+    assert r.info["stats"]["rhs_evaluations"] < 3000
+    with pytest.raises(CreepError, match="after 20 right-hand-side"):
+        creep(Maxwell(), 0.5, times, max_evaluations=20)

@@ -285,8 +285,6 @@ def check_exception(exc: BaseException, names: set[str], proto_name: str) -> str
         return "numerical limit: SolverError naming the protocol"
     if isinstance(exc, TypeError | ValueError):
         named = [n for n in names if n in text]
-        if "supports only simple shear" in text:          # vertex model: planar flows
-            return "refused: ValueError (flow kind)"
         assert named, f"{type(exc).__name__} names none of {sorted(names)}: {text}"
         return f"bad input: {type(exc).__name__} naming the parameter"
     raise AssertionError(f"undocumented {type(exc).__name__}: {text}") from exc

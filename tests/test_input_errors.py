@@ -249,3 +249,14 @@ def test_a_good_file_still_loads(saved):
 def test_flows_solvers_and_times_follow_the_same_rule(make, error, name):
     with pytest.raises(error, match=f"^{name}"):
         make()
+
+
+@pytest.mark.parametrize("make, names", [
+    (lambda: P.Startup(rate=1e-300, strain=1e300), "strain / rate"),
+    (lambda: P.PlanarExtension(rate=1e-300, strain=1e300), "strain / rate"),
+    (lambda: P.Cessation(rate=1e-300, strain_before=1e300, duration=1.0), "strain_before / rate"),
+], ids=["Startup", "PlanarExtension", "Cessation"])
+def test_overflowing_duration_names_strain_and_rate(make, names):
+    """``strain / rate`` overflowing said "times must be finite"; it names both settings."""
+    with pytest.raises(ValueError, match=rf"{names} = 1e\+300 / 1e-300 overflows"):
+        make()

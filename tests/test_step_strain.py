@@ -1,7 +1,8 @@
 """Step strain: the exact instantaneous limit, relaxation closed forms, the finite ramp.
 
-Tolerances: the instantaneous step is integrated at rtol 1e-12 (its map is polynomial or
-exponential in the strain), so its state is checked to 1e-11.  Relaxations use RODAS5 at
+Tolerances: the instantaneous step is a matrix exponential (affine limits) or integrated at
+rtol 1e-12 (its map is polynomial or exponential in the strain), so its state is checked to
+1e-11.  Relaxations use RODAS5 at
 rtol 1e-10: each step commits at most rtol of relative error and the decaying (contracting)
 dynamics does not amplify it, so the global error is bounded by the sum of the local
 tolerances, ``steps * (rtol |y| + atol + rtol scale_floor max|y|)`` (:func:`close`).
@@ -13,8 +14,11 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import rheoframe as rf
+from rheoframe.fields import Parameter, Scalar, SymmetricTensor
+from rheoframe.integrate import initial_state
+from rheoframe.model import ConstitutiveModel
 from rheoframe.models import FluidityMaxwell, Maxwell, TissueModel
-from rheoframe.step import instantaneous_step, step_system
+from rheoframe.step import _layout, affine_step, instantaneous_step, integrated_step, step_system
 
 TIGHT = rf.Rosenbrock(rtol=1e-10)
 MODELS = [Maxwell(), FluidityMaxwell(), TissueModel(p0=3.7), TissueModel(p0=4.0)]
@@ -73,8 +77,9 @@ def test_tissue_instantaneous_step_is_exact(p0, g0):
     m = TissueModel(p0=p0)
     rest = m.rest_state()
     after = instantaneous_step(m, g0)
-    np.testing.assert_allclose(after["orientation"], affine(rest["orientation"], g0),
-                               rtol=1e-12, atol=0)
+    expected = affine(rest["orientation"], g0)     # round-off of the exponential: 1e-15 of max
+    np.testing.assert_allclose(after["orientation"], expected, rtol=1e-12,
+                               atol=1e-14 * np.abs(expected).max())
     assert after["perimeter"] - rest["perimeter"] == pytest.approx(g0, rel=1e-12)
     assert after["fluidity"] == pytest.approx(fluidity_jump(m, g0), rel=1e-11)
 
@@ -236,3 +241,54 @@ def test_runs_clean(m, g0, rate):
     ramp_time = None if rate is None else g0 / rate
     r = rf.protocols.StepStrain(g0, duration=100.0, n=41, ramp_time=ramp_time).run(m)
     check_invariants(r, m)
+
+
+@pytest.mark.parametrize("m", MODELS, ids=IDS)
+@pytest.mark.parametrize("g0", [1e-6, 0.5, 3.0, 50.0])
+def test_affine_limit_exponential_matches_integration(m, g0):
+    """Two methods for one step: the exact matrix exponential of the affine limit (what
+    ``instantaneous_step`` uses for every shipped model) and DOP853 at rtol 1e-12."""
+    system = step_system(type(m))
+    assert system.affine is not None
+    c = np.array([m.parameters[k] for k in system.parameters])
+    y0 = _layout(m, system).pack(initial_state(m, None), m.parameters)
+    exact = affine_step(system, y0, c, g0)
+    integrated = integrated_step(system, y0, c, g0)
+    np.testing.assert_allclose(exact, integrated, rtol=1e-11,
+                               atol=1e-11 * np.abs(integrated).max())
+
+
+class Saturating(ConstitutiveModel):
+    """Maxwell stress plus a damage ``d`` driven by the strain itself, ``dd/dt = |gd| d (1 - d)``
+    from ``d0``: its step limit ``dd/ds = d (1 - d)`` is not affine (logistic)."""
+
+    orientation = SymmetricTensor("elastic strain, dimensionless")
+    damage = Scalar("damage d, dimensionless")
+    modulus = Parameter(1.0, "modulus G, stress", lower=0.0)
+    relaxation_time = Parameter(1.0, "relaxation time lambda, time", lower=0.0)
+
+    @staticmethod
+    def evolution(state, par, kin):
+        return {"orientation": 2 * kin.D - state.orientation / par.relaxation_time,
+                "damage": kin.rate * state.damage * (1 - state.damage)}
+
+    @staticmethod
+    def stress(state, par):
+        return par.modulus * (1 - state.damage) * state.orientation
+
+    def rest_state(self):
+        return {"orientation": np.zeros((2, 2)), "damage": 0.1}
+
+
+def test_nonaffine_limit_is_integrated():
+    """A logistic limit takes the DOP853 path; against its closed form
+    ``d(s) = d0 e^s / (1 - d0 + d0 e^s)``."""
+    m = Saturating()
+    assert step_system(Saturating).affine is None
+    for g0 in (0.3, 4.0):
+        state = instantaneous_step(m, g0)
+        d0 = 0.1
+        assert state["damage"] == pytest.approx(d0 * np.exp(g0) / (1 - d0 + d0 * np.exp(g0)),
+                                                rel=1e-11)
+        np.testing.assert_allclose(state["orientation"], affine(np.zeros((2, 2)), g0),
+                                   rtol=1e-11, atol=1e-12)

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from rheoframe.flow import Flow, FlowHistory
-from rheoframe.material import Material, SteadyState
+from rheoframe.material import Material, NotSupported, SteadyState
 from rheoframe.response import Response
 
 from .checkpoint import check_writable, load_checkpoint
@@ -24,6 +24,11 @@ from .tiling import Tissue, random_tiling
 __all__ = ["VertexModel"]
 
 _log = logging.getLogger("rheoframe.vertex")
+
+
+#: defaults of the settings ``repr`` leaves out
+REPR_DEFAULTS = {"relax_ftol": 1e-8, "relax_etol": 1e-12, "relax_max_steps": 200_000,
+                 "orientation": "paper"}
 
 
 class VertexModel(Material):
@@ -94,10 +99,20 @@ class VertexModel(Material):
             )
         self.orientation = orientation
         self.physics = VertexParameters(p0=p0, **physics)
+        self._given = dict(physics)
         self.n_cells = int(n_cells)
         self.seed = int(seed)
         self._relax = (float(relax_ftol), float(relax_etol), int(relax_max_steps))
         self._rest: tuple[Tissue, FireResult] | None = None
+
+    def __repr__(self) -> str:
+        """``VertexModel(p0=..., n_cells=..., seed=...)`` and every setting off its default."""
+        ftol, etol, max_steps = self._relax
+        given = dict(self._given, relax_ftol=ftol, relax_etol=etol,
+                     relax_max_steps=max_steps, orientation=self.orientation)
+        changed = [f"{k}={v!r}" for k, v in given.items() if v != REPR_DEFAULTS.get(k)]
+        return (f"VertexModel(p0={self.physics.p0!r}, n_cells={self.n_cells}, seed={self.seed}"
+                + "".join(f", {c}" for c in changed) + ")")
 
     @property
     def parameters(self) -> dict[str, float | str]:
@@ -146,7 +161,7 @@ class VertexModel(Material):
         flow : Flow or FlowHistory
             Simple shear, at a constant rate, oscillatory (``gd(t) = rate cos(w t)``) or
             piecewise constant (a :class:`~rheoframe.flow.FlowHistory`, e.g. a strain ramp
-            then rest); other velocity-gradient patterns raise ``ValueError``.
+            then rest); other velocity-gradient patterns raise ``NotSupported``.
         times : ndarray, shape (n,)
             Increasing output times ``>= 0``.
         progress : bool
@@ -188,7 +203,7 @@ class VertexModel(Material):
         if options:
             raise ValueError(f"VertexModel.respond does not support options {sorted(options)}")
         if np.asarray(flow.shape, dtype=float).tolist() != [[0.0, 1.0], [0.0, 0.0]]:
-            raise ValueError(f"VertexModel supports only simple shear flows, got {flow.kind!r}")
+            raise NotSupported(f"{self!r} supports only simple shear flows, got {flow.kind!r}")
         times = np.asarray(times, dtype=float)
         if (
             times.ndim != 1

@@ -386,7 +386,9 @@ class Scipy(Solver):
         state = np.asarray(y0, dtype=float)
         for a, b in zip(edges[:-1], edges[1:], strict=True):
             inside = (s_out >= a) & ((s_out < b) | (b == s_out[-1]))
-            t_eval = np.union1d(s_out[inside], [a, b])
+            wanted = s_out[inside]
+            # Only the span's ends wanted: no dense output (solve_ivp's own steps end on b).
+            t_eval = None if np.all((wanted == a) | (wanted == b)) else np.union1d(wanted, [a, b])
             sol = solve_ivp(fun, (a, b), state, method=self.method, t_eval=t_eval,
                             rtol=self.rtol, atol=tol, events=handlers or None, **options)
             if not sol.success:
@@ -394,7 +396,7 @@ class Scipy(Solver):
                                   f"of {s_out[-1]:.6g}: {sol.message}")
             for key in counts:
                 counts[key] += int(getattr(sol, key))
-            keep = np.isin(sol.t, s_out[inside])
+            keep = np.isin(sol.t, wanted)
             y[np.searchsorted(s_out, sol.t[keep])] = sol.y.T[keep]
             for k, found in enumerate(sol.t_events or []):
                 if np.isnan(located[k]) and found.size:

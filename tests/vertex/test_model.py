@@ -6,8 +6,9 @@ import signal
 import numpy as np
 import pytest
 
+import rheoframe as rf
 from rheoframe.flow import Flow
-from rheoframe.material import Material, SteadyState
+from rheoframe.material import Material, NotSupported, SteadyState
 from rheoframe.models.vertex import QuasistaticShear, VertexModel
 from rheoframe.response import Response
 
@@ -35,8 +36,11 @@ def test_bad_parameters_raise(kwargs, name):
 
 def test_only_simple_shear_and_valid_times():
     model = VertexModel(3.8, n_cells=16)
-    with pytest.raises(ValueError, match="simple shear"):
+    with pytest.raises(NotSupported, match=r"VertexModel\(p0=3.8, n_cells=16, seed=0\) "
+                                           r"supports only simple shear"):
         model.respond(Flow.planar_extension(0.1), [0.0, 1.0])
+    with pytest.raises(NotSupported, match="simple shear"):
+        rf.protocols.PlanarExtension(0.1, 0.5).run(model)
     with pytest.raises(ValueError, match="increasing"):
         model.respond(Flow.simple_shear(0.1), [1.0, 0.5])
     with pytest.raises(ValueError, match="events"):
@@ -129,3 +133,10 @@ def test_quasistatic_shear():
     assert np.all(np.isnan(r.time))
     # a solid: the shear stress grows with strain
     assert r.shear_stress[-1] > r.shear_stress[0]
+
+
+def test_repr_names_the_settings():
+    assert repr(VertexModel(3.9, n_cells=16, seed=2)) == "VertexModel(p0=3.9, n_cells=16, seed=2)"
+    text = repr(VertexModel(3.9, n_cells=16, orientation="edge_sum", scheme="rkc", l_c=0.005))
+    assert text == ("VertexModel(p0=3.9, n_cells=16, seed=0, scheme='rkc', l_c=0.005, "
+                    "orientation='edge_sum')")
