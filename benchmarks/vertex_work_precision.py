@@ -3,7 +3,7 @@ ensemble-averaged curves from a tight reference.
 
 For each size ``N_c`` and rate ``gd`` a startup from each seed's rest state is run with
 ``scheme="paper"`` (explicit Euler, ``dt = 0.01 l_min / F_max``) and with the
-error-controlled schemes (``"adaptive"``, the default, and ``"rkc"``) at several tolerances;
+error-controlled schemes (``"rkc"``, the default, and ``"adaptive"``) at several tolerances;
 the reference is the adaptive scheme at ``position_tol = 1e-7``.  The deviation of a scheme
 is the largest difference, over the output strains, between its seed-averaged shear stress
 (perimeter, orientation ``sigma_xy``) and the reference's, relative to the largest reference
@@ -12,7 +12,8 @@ seed average of the reference.  Rest states and compilation are excluded from th
 ``--interleave`` times the paper scheme again after the others, to show the load's drift.
 
 Also prints the cost estimate of the paper's Fig. 2 left (N_c = 4096, gd = 1e-3, strain 10,
-11 values of p0) for each scheme, from steps per unit strain measured at ``--estimate-cells``.
+11 values of p0) for each scheme, from the cost per unit strain over the second half of a
+startup to ``--estimate-strain`` at ``--estimate-cells`` (the difference of two runs).
 
 Usage::
 
@@ -76,22 +77,28 @@ def noise(ref: dict) -> dict:
 
 
 def estimate(n: int, p0: float, strain: float, schemes: list[str]) -> None:
-    """Wall time per unit strain at gd = 1e-3 for both schemes -> Fig. 2 left cost."""
+    """Wall time per unit strain at gd = 1e-3 over the second half of a startup to
+    ``strain`` (past the yield: the flowing state that dominates a strain of 10) -> the
+    Fig. 2 left cost.
+    """
     from rheoframe.flow import Flow
     from rheoframe.models.vertex import VertexModel
 
-    print(f"\nFig. 2 left estimate (N_c = {n}, gd = 1e-3, strain 10, 11 values of p0), from a "
-          f"startup to strain {strain} at p0 = {p0}:")  # fmt: skip
+    print(f"\nFig. 2 left estimate (N_c = {n}, gd = 1e-3, strain 10, 11 values of p0), from "
+          f"strains {strain / 2:g}..{strain:g} of a startup at p0 = {p0}:")  # fmt: skip
     for scheme in schemes:
-        model = VertexModel(p0, n_cells=n, seed=0, scheme=scheme)
-        model.rest_state()
-        start = time.perf_counter()
-        r = model.respond(Flow.simple_shear(1e-3), np.array([0.0, strain / 1e-3]))
-        wall = time.perf_counter() - start
-        per_strain = wall / strain
+        cost = []
+        for end in (strain / 2, strain):
+            model = VertexModel(p0, n_cells=n, seed=0, scheme=scheme)
+            model.rest_state()
+            start = time.perf_counter()
+            r = model.respond(Flow.simple_shear(1e-3), np.array([0.0, end / 1e-3]))
+            cost.append((time.perf_counter() - start, r.info["steps"]))
+        per_strain = (cost[1][0] - cost[0][0]) / (strain / 2)
+        steps = (cost[1][1] - cost[0][1]) / (strain / 2)
         total = per_strain * 10 * 11
-        print(f"  {scheme:>8}: {r.info['steps'] / strain:10.3g} steps and {per_strain:8.1f} s "
-              f"per unit strain -> {total / 3600:8.2f} h for the figure (one core)", flush=True)
+        print(f"  {scheme:>8}: {steps:10.3g} steps and {per_strain:8.1f} s per unit strain "
+              f"-> {total / 3600:8.2f} h for the figure (one core)", flush=True)
 
 
 def main() -> None:
@@ -108,7 +115,7 @@ def main() -> None:
                         help="time the paper scheme again after the others (load drift)")
     parser.add_argument("--estimate-cells", type=int, default=0,
                         help="also estimate the Fig. 2 cost at this size (0: skip)")  # fmt: skip
-    parser.add_argument("--estimate-strain", type=float, default=0.02)
+    parser.add_argument("--estimate-strain", type=float, default=1.0)
     parser.add_argument("--estimate-schemes", nargs="+", default=["paper", "adaptive", "rkc"])
     parser.add_argument("--json", default=None, help="append the rows to this JSON-lines file")
     parser.add_argument("--plot", default=str(ROOT / "docs" / "vertex_work_precision.png"))
@@ -119,10 +126,11 @@ def main() -> None:
         run(16, 0.1, 0.1, [0], args.p0, scheme=scheme)
     rows = []
     print(f"{'N_c':>5} {'rate':>6} {'scheme':>16} {'steps':>9} {'wall s':>8} {'dev stress':>10} "
-          f"{'dev p':>8} {'dev sigma':>9}   speed-up vs paper")  # fmt: skip
+          f"{'dev p':>8} {'dev sigma':>9}   speed-up vs paper (mean)")  # fmt: skip
     for n in args.cells:
         for rate in args.rates:
-            ref = run(n, rate, args.strain, args.seeds, args.p0, position_tol=1e-7)
+            ref = run(n, rate, args.strain, args.seeds, args.p0, scheme="adaptive",
+                      position_tol=1e-7)
             paper = run(n, rate, args.strain, args.seeds, args.p0, scheme="paper")
             results = [("paper", paper)] + [
                 (f"{scheme} {tol:g}", run(n, rate, args.strain, args.seeds, args.p0,
@@ -132,6 +140,8 @@ def main() -> None:
             if args.interleave:  # the paper scheme again, last: the load's drift over the rows
                 results.append(("paper (again)", run(n, rate, args.strain, args.seeds, args.p0,
                                                      scheme="paper")))  # fmt: skip
+            # speed-ups against the mean paper time (both runs with --interleave)
+            paper_wall = np.mean([res["wall"] for name, res in results if name.startswith("paper")])
             se = noise(ref)
             print(f"{n:>5} {rate:>6.0e} {'noise (1 SE)':>16} {'':>9} {'':>8} "
                   f"{se['stress']:>10.2e} {se['perimeter']:>8.1e} {se['orientation']:>9.2e}")
@@ -139,7 +149,7 @@ def main() -> None:
                 dev = deviation(res, ref)
                 print(f"{n:>5} {rate:>6.0e} {name:>16} {res['steps']:>9.0f} {res['wall']:>8.2f} "
                       f"{dev['stress']:>10.2e} {dev['perimeter']:>8.1e} {dev['orientation']:>9.2e}"
-                      f"   {paper['wall'] / res['wall']:6.1f}x", flush=True)  # fmt: skip
+                      f"   {paper_wall / res['wall']:6.1f}x", flush=True)  # fmt: skip
                 rows.append(dict(n_cells=n, rate=rate, scheme=name, steps=res["steps"],
                                  wall=res["wall"], noise=se, **{f"dev_{k}": v for k, v in
                                                                 dev.items()}))  # fmt: skip

@@ -134,6 +134,12 @@ class Flow:
         D = self.rate_of_strain()
         return float(np.sqrt(2.0 * np.sum(D * D)))
 
+    def stretch_rate(self) -> float:
+        """Largest exponential stretching rate of material lines, ``max |Re eig(L)|`` at peak
+        rate (1/time): 0 in simple shear, ``|e|`` in planar extension.
+        """
+        return float(np.max(np.abs(np.linalg.eigvals(self.velocity_gradient()).real)))
+
     def strain(self, time: np.ndarray | float) -> np.ndarray:
         """Accumulated strain since ``t = 0``: ``rate t``, or ``(rate/frequency) sin(wt)``
         (shear strain, or Hencky strain in extension).

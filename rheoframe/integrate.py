@@ -27,6 +27,10 @@ from .unknowns import COMPONENTS as _COMPONENTS
 __all__ = ["integrate", "integrate_history", "initial_state", "system_for", "check_times",
            "to_unknowns", "to_fields", "layout_for", "REST_STATES", "LAYOUTS", "SYSTEMS"]
 
+#: Largest Hencky strain per step in a stretching flow (planar extension): the growing mode
+#: ``exp(2 e t)`` of an upper-convected tensor is followed step by step, where an L-stable
+#: method's long step would damp it to zero (a finite, wrong state).
+MAX_STRETCH = 0.5
 #: Validated rest states by model (models are immutable and hash by class and values).
 REST_STATES = BoundedMemo("validated rest states", 256)
 #: State layouts by (model class, compiled system key).
@@ -142,6 +146,10 @@ def integrate(model, flow: Flow, times, *, solver=None, initial=None, events=Non
     y0 = layout.pack(state, params, flow.rate, start)
     clock = grid * flow.rate if system.clock == "strain" else grid
     targets = solver_events(found, system, layout, c, params, flow)
+    stretch = flow.stretch_rate()
+    if stretch > 0:         # no step stretches material lines by more than e^MAX_STRETCH
+        cap = MAX_STRETCH / stretch
+        solver = solver.bounded(cap * abs(flow.rate) if system.clock == "strain" else cap)
     try:
         sol = solver.solve(system, y0, c, clock, targets or None,
                            jumps=flow.kinks(grid[0], grid[-1]))

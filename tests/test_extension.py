@@ -131,6 +131,34 @@ def test_unbounded_stretch_raises_naming_protocol_rate_and_time():
     assert np.isfinite(below.stress).all() and below.stress[-1, 0, 0] > 1e270
 
 
+@pytest.mark.parametrize("model", [Maxwell(), TissueModel(p0=4.121)], ids=repr)
+def test_huge_hencky_strain_is_not_damped_to_zero(model):
+    """A fuzz case: Wi = 1e300 to Hencky strain 1e300 came back finite with sigma = -I
+    (c = sigma + I = 0, not positive definite): RODAS5's long steps damped the growing mode
+    exp(2 e t) as an L-stable method does.  The step is now bounded to a Hencky strain of
+    MAX_STRETCH, so the overflow is met and reported."""
+    with pytest.raises(rf.SolverError, match=r"PlanarExtension\(rate=1e\+300, strain=1e\+300"):
+        PlanarExtension(rate=1e300, strain=1e300, n=3).run(model)
+
+
+def test_stretching_flows_bound_the_step():
+    """Planar extension at rate e: no step longer than MAX_STRETCH / e, under every solver;
+    simple shear is left alone."""
+    from rheoframe.integrate import MAX_STRETCH
+
+    assert rf.Flow.planar_extension(-0.3).stretch_rate() == pytest.approx(0.3)
+    assert rf.Flow.simple_shear(5.0).stretch_rate() == 0.0
+    m = Maxwell(relaxation_time=10.0)                        # Wi = 0.1: a steady state
+    r = PlanarExtension(rate=0.01, strain=40.0, n=3).run(m)
+    assert r.info["stats"]["steps"] >= 40.0 / MAX_STRETCH
+    assert rf.Rosenbrock().bounded(2.0).max_step == 2.0
+    assert rf.Scipy().bounded(2.0).bounded(3.0).max_step == 2.0
+    assert rf.Odeint(max_step=1.0).bounded(2.0).max_step == 1.0
+    for solver in (rf.Scipy(rtol=1e-10), rf.Odeint()):
+        np.testing.assert_allclose(PlanarExtension(rate=0.01, strain=40.0, n=3).run(
+            m, solver=solver).stress, r.stress, rtol=1e-6, atol=1e-12)
+
+
 # --- closed forms of the fluidity and tissue models ------------------------------------------
 
 @pytest.mark.parametrize("model", [FluidityMaxwell(beta=3.0, tau0=0.5, modulus=2.0),

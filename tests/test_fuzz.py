@@ -290,6 +290,18 @@ def check_exception(exc: BaseException, names: set[str], proto_name: str) -> str
     raise AssertionError(f"undocumented {type(exc).__name__}: {text}") from exc
 
 
+def overflowing_duration(settings_: dict) -> set[str]:
+    """``{strain, rate}`` where each is a valid real but ``strain / rate`` overflows (a bad
+    combination: the protocols refuse it, naming both)."""
+    for strain in ("strain", "strain_before"):
+        a, b = settings_.get(strain), settings_.get("rate")
+        if all(isinstance(v, float) and math.isfinite(v) and v > 0 for v in (a, b)):
+            with np.errstate(over="ignore"):
+                if not np.isfinite(np.float64(a) / np.float64(b)):
+                    return {strain, "rate"}
+    return set()
+
+
 def run_case(model_case, proto_case) -> None:
     kind, mparams, mbad = model_case
     name, settings_, pbad = proto_case
@@ -301,6 +313,7 @@ def run_case(model_case, proto_case) -> None:
     if mbad or pbad:
         tally("bad input drawn")
     names = set(mparams) | set(settings_)
+    pbad = pbad | overflowing_duration(settings_)
     try:
         material = build_model(kind, mparams)
         proto = protocols.get(name)(**settings_)

@@ -6,7 +6,7 @@
     Explicit Euler with the paper's step ``dt = dt_tilde l_min / F_max`` (capped at
     ``dt_max``) or a fixed step ``dt``.  The rate is evaluated at the middle of each step for
     both the vertices and the box strain (so they stay consistent).
-``"adaptive"`` (default)
+``"adaptive"``
     Error-controlled explicit Euler with the embedded Heun-Euler error estimate: the local
     error of a step is ``max_n |dt/2 (v_n(x + dt v) - v_n(x))|`` (the Euler-Heun difference),
     kept below ``position_tol`` (length units), and the next step is ``dt 0.9 sqrt(tol / err)``
@@ -21,7 +21,7 @@
     error estimate.  The step does not shrink with the single shortest edge of the tissue; it
     is bounded by the stability of explicit Euler (``dt < 2 / lambda_max``, about 0.17 here).
 
-``"rkc"``
+``"rkc"`` (default)
     Error-controlled damped Runge-Kutta-Chebyshev (second order, ``s`` stages chosen from a
     spectral-radius estimate), stable far beyond explicit Euler's bound; see
     :mod:`~rheoframe.models.vertex.rkc`.

@@ -6,7 +6,10 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-__all__ = ["VertexParameters"]
+__all__ = ["VertexParameters", "DEFAULT_TOLERANCE"]
+
+#: default ``position_tol`` per scheme (equal accuracy, ``docs/vertex.md``)
+DEFAULT_TOLERANCE = {"rkc": 1e-3, "adaptive": 1e-4}
 
 
 def _positive(name: str, value: float) -> None:
@@ -42,12 +45,16 @@ class VertexParameters:
         Under ``t1_rule="energy"``, edges shorter than this are flipped whatever the energy
         (``0 <= l_force < l_c``; default ``None``: ``0.2 l_c``).
     scheme : str
-        Time stepping: ``"adaptive"`` (default; error-controlled Heun-Euler, see
-        :mod:`~rheoframe.models.vertex.dynamics`), ``"paper"`` (explicit Euler with
-        ``dt = dt_tilde l_min / F_max``, exactly the paper's) or ``"rkc"`` (error-controlled
-        Runge-Kutta-Chebyshev, :mod:`~rheoframe.models.vertex.rkc`).
-    position_tol : float
-        Local error allowed per adaptive or ``rkc`` step, in length units (> 0; default ``1e-4``).
+        Time stepping: ``"rkc"`` (default; error-controlled Runge-Kutta-Chebyshev,
+        :mod:`~rheoframe.models.vertex.rkc`), ``"adaptive"`` (error-controlled Heun-Euler, see
+        :mod:`~rheoframe.models.vertex.dynamics`) or ``"paper"`` (explicit Euler with
+        ``dt = dt_tilde l_min / F_max``, exactly the paper's).  ``"rkc"`` is the fastest at
+        the paper's accuracy: 12-23x fewer seconds than ``"paper"`` for startups to strain 1
+        at 256 and 1024 cells, ``gd = 1e-2`` and ``1e-3`` (``docs/vertex.md``).
+    position_tol : float or None
+        Local error allowed per ``rkc`` or adaptive step, in length units (> 0); default
+        ``None``: ``1e-3`` for ``"rkc"``, ``1e-4`` for ``"adaptive"`` (the two give equal
+        deviations from a tight reference there, far below the run-to-run noise).
     move_fraction : float
         In one adaptive step no edge shrinks by more than this fraction of its length, to
         first order (0 < move_fraction <= 0.5; default 0.5).
@@ -71,14 +78,16 @@ class VertexParameters:
     l_new: float = 0.015
     t1_rule: str = "energy"
     l_force: float | None = None
-    scheme: str = "adaptive"
-    position_tol: float = 1e-4
+    scheme: str = "rkc"
+    position_tol: float | None = None
     move_fraction: float = 0.5
     dt_tilde: float = 0.01
     dt_max: float = 0.05
     dt: float | None = None
 
     def __post_init__(self) -> None:
+        if self.position_tol is None:
+            object.__setattr__(self, "position_tol", DEFAULT_TOLERANCE.get(self.scheme, 1e-4))
         for name in (
             "p0",
             "k_area",

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -164,6 +164,24 @@ class Solver(ABC):
     @abstractmethod
     def describe(self) -> dict:
         """Name and tolerances as plain data (recorded in ``Response.info["solver"]``)."""
+
+    def bounded(self, max_step: float) -> Solver:
+        """This solver with no step longer than ``max_step`` (clock units) either.
+
+        The integration layer bounds the step in stretching flows, where an L-stable method
+        taking a long step would damp an exponentially growing mode to zero instead of
+        following it.  The default replaces a ``max_step`` setting; a solver without one
+        must override this.
+
+        Raises
+        ------
+        TypeError
+            If the solver has no ``max_step`` setting and does not override this method.
+        """
+        if not hasattr(self, "max_step"):
+            raise TypeError(f"{type(self).__name__} cannot bound its step (no max_step "
+                            f"setting): stretching flows need it; override Solver.bounded")
+        return replace(self, max_step=min(self.max_step, max_step))  # type: ignore[type-var]
 
 
 def check_solver(solver) -> None:
@@ -334,11 +352,15 @@ class Scipy(Solver):
     method: str = "Radau"
     rtol: float = 1e-12
     atol: float | dict = 1e-20
+    max_step: float = np.inf
 
     def __post_init__(self) -> None:
         if self.method not in SCIPY_METHODS:
             raise ValueError(f"method must be one of {SCIPY_METHODS}, got {self.method!r}")
+        from rheoframe.validation import Real
+
         _check_tolerances(self.rtol, self.atol)
+        Real(0.0, allow_inf=True)("max_step", self.max_step)
 
     def integrate(self, fun: Callable, y0: np.ndarray, s_out: np.ndarray, *,
                   jac: Callable | None = None, atol: np.ndarray | None = None,
@@ -390,7 +412,8 @@ class Scipy(Solver):
             # Only the span's ends wanted: no dense output (solve_ivp's own steps end on b).
             t_eval = None if np.all((wanted == a) | (wanted == b)) else np.union1d(wanted, [a, b])
             sol = solve_ivp(fun, (a, b), state, method=self.method, t_eval=t_eval,
-                            rtol=self.rtol, atol=tol, events=handlers or None, **options)
+                            rtol=self.rtol, atol=tol, events=handlers or None,
+                            max_step=self.max_step, **options)
             if not sol.success:
                 raise SolverError(f"solve_ivp {self.method} failed at clock {sol.t[-1]:.6g} "
                                   f"of {s_out[-1]:.6g}: {sol.message}")
@@ -429,9 +452,13 @@ class Odeint(Solver):
 
     rtol: float = 1e-10
     atol: float | dict = 1e-20
+    max_step: float = np.inf
 
     def __post_init__(self) -> None:
+        from rheoframe.validation import Real
+
         _check_tolerances(self.rtol, self.atol)
+        Real(0.0, allow_inf=True)("max_step", self.max_step)
 
     def solve(self, system, y0, c, s_out, event=None, jumps=None) -> Solution:
         """Integrate; ``jumps`` (kinks of the right-hand side) are odeint's ``tcrit``."""
@@ -442,7 +469,8 @@ class Odeint(Solver):
         fn = _Counted(system, c)
         y, info = odeint(fn.f, y0, s_out, Dfun=fn.jac, tfirst=True, rtol=self.rtol,
                          atol=_atol_vector(self.atol, system.labels()), full_output=True,
-                         mxstep=1_000_000, tcrit=None if jumps is None else _jump_vector(jumps))
+                         mxstep=1_000_000, tcrit=None if jumps is None else _jump_vector(jumps),
+                         hmax=0.0 if np.isinf(self.max_step) else self.max_step)
         if info["message"] != "Integration successful.":
             raise SolverError(f"odeint failed: {info['message']}")
         return Solution(y, _stats(steps=info["nst"][-1], rhs_evaluations=fn.nf,
