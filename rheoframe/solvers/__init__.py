@@ -166,7 +166,7 @@ class Solver(ABC):
         """Name and tolerances as plain data (recorded in ``Response.info["solver"]``)."""
 
     def bounded(self, max_step: float) -> Solver:
-        """This solver with no step longer than ``max_step`` (clock units) either.
+        """A copy of the solver that also takes no step longer than ``max_step`` (clock units).
 
         The integration layer bounds the step in stretching flows, where an L-stable method
         taking a long step would damp an exponentially growing mode to zero instead of
