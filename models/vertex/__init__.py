@@ -7,7 +7,7 @@ several models on all cores.  See ``docs/vertex.md``.
 """
 
 from .checkpoint import CheckpointError
-from .dynamics import CellInversionError, NonFiniteStateError
+from .dynamics import BoxTooSmallError, CellInversionError, NonFiniteStateError, StepStallError
 from .ensemble import respond_ensemble
 from .model import VertexModel
 from .observables import ORIENTATIONS
@@ -19,8 +19,10 @@ __all__ = [
     "VertexModel",
     "VertexParameters",
     "QuasistaticShear",
+    "BoxTooSmallError",
     "CellInversionError",
     "NonFiniteStateError",
+    "StepStallError",
     "CheckpointError",
     "ORIENTATIONS",
     "respond_ensemble",

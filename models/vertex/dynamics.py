@@ -37,22 +37,50 @@ from __future__ import annotations
 import numpy as np
 from numba import prange
 
+from rheoframe.solvers import SolverError
+
 from ._jit import kernel
 from .energy import compute_forces
-from .geometry import shrink_cap, wrap_positions
-from .rkc import advance_rkc
+from .geometry import shrink_cap, unclosed_cells, wrap_positions
+from .rkc import MIN_STEP, advance_rkc
 from .system import System
 from .t1 import relax_topology, resolve_t1
 
-__all__ = ["advance", "CellInversionError", "NonFiniteStateError"]
+__all__ = ["advance", "check_box", "BoxTooSmallError", "CellInversionError", "NonFiniteStateError",
+           "StepStallError", "MIN_STEP"]
 
 
-class CellInversionError(RuntimeError):
+class CellInversionError(SolverError):
     """A cell area became non-positive: the step was too large for the configuration."""
 
 
 class NonFiniteStateError(FloatingPointError):
     """Vertex positions or forces became NaN or infinite."""
+
+
+class BoxTooSmallError(SolverError):
+    """A cell stretched across half the periodic box: its minimum-image geometry is wrong."""
+
+
+def check_box(tissue, time: float) -> None:
+    """``BoxTooSmallError`` naming the cells, ``time`` and strain if some cell's polygon no
+    longer closes under the minimum image (:func:`~.geometry.unclosed_cells`).
+    """
+    cells = unclosed_cells(tissue)
+    if cells.size:
+        raise BoxTooSmallError(
+            f"cell(s) {', '.join(map(str, cells[:5]))} stretched across half the periodic box "
+            f"(side {min(tissue.box):.4g}) by t = {time:.6g} (strain {tissue.strain:.6g}): their "
+            f"minimum-image polygons no longer close, so areas and forces would be wrong; the "
+            f"tissue is too small for this strain, use more cells"
+        )
+
+
+class StepStallError(SolverError):
+    """The time step fell below :data:`MIN_STEP`: the run cannot advance (an edge shrinking
+    to zero that no T1 can remove).
+    """
+
 
 
 @kernel
@@ -62,7 +90,7 @@ def _move(pos, force, dt, inv_zeta, rate):
         pos[v, 1] += dt * force[v, 1] * inv_zeta
 
 
-_OK, _INVERTED, _NONFINITE = 0, 1, 2
+_OK, _INVERTED, _NONFINITE, _STALLED = 0, 1, 2, 3
 
 
 @kernel
@@ -93,6 +121,8 @@ def _advance(
         last = time + dt >= t_end
         if last:
             dt = t_end - time
+        elif dt < MIN_STEP and dt_fixed == 0.0:
+            return strain, time, steps, n_t1, pass_id, _STALLED
         gd = rate * np.cos(frequency * (time + 0.5 * dt)) if frequency > 0.0 else rate
         _move(pos, work.force, dt, inv_zeta, gd)
         strain += gd * dt
@@ -135,6 +165,8 @@ def _advance_adaptive(
         while True:
             last = time + dt >= t_end
             h = t_end - time if last else dt
+            if not last and h < MIN_STEP:
+                return strain, time, steps, n_t1, pass_id, dt, _STALLED
             if frequency > 0.0:  # the box strain exactly; the vertices to the error estimate
                 gd1 = rate * np.cos(frequency * (time + h))
                 strain1 = strain + rate / frequency * (
@@ -210,10 +242,14 @@ def advance(
 
     Raises
     ------
+    BoxTooSmallError
+        If the run failed with a cell stretched across half the periodic box.
     CellInversionError
         If a cell area became non-positive.
     NonFiniteStateError
         If a force became NaN or infinite (the time and strain are in the message).
+    StepStallError
+        If the step fell below :data:`MIN_STEP` (the run cannot advance).
     """
     t, p = system.tissue, system.parameters
     if p.scheme == "paper" or p.dt is not None:
@@ -240,12 +276,25 @@ def advance(
             p.move_fraction, max_steps, system.pass_id, x0, v0,
         )  # fmt: skip
     t.strain = strain
+    if status in (_STALLED, _NONFINITE):  # named so if a cell spanning half the box explains it
+        check_box(t, time)
     if status == _INVERTED:
+        spanning = unclosed_cells(t)
+        also = (f"; cell(s) {', '.join(map(str, spanning[:5]))} now span half the periodic box"
+                f" (a step too large, or a tissue too small for this strain)"
+                if spanning.size else "")
         raise CellInversionError(
-            f"a cell inverted at t = {time:.6g} (strain {strain:.6g}); use a smaller dt_tilde or dt"
+            f"a cell inverted at t = {time:.6g} (strain {strain:.6g}); use a smaller dt_tilde or "
+            f"dt{also}"
         )
     if status == _NONFINITE:
         raise NonFiniteStateError(
             f"non-finite vertex forces (NaN or inf) at t = {time:.6g} (strain {strain:.6g})"
+        )
+    if status == _STALLED:
+        raise StepStallError(
+            f"the time step fell below {MIN_STEP:g} at t = {time:.6g} (strain {strain:.6g}): "
+            f"the configuration cannot be advanced (a cell or an edge collapsing that no T1 "
+            f"resolves); use more cells or another seed"
         )
     return time, int(steps), int(n_t1)

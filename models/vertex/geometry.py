@@ -19,6 +19,7 @@ __all__ = [
     "cell_areas_perimeters",
     "cell_shapes",
     "shrink_cap",
+    "unclosed_cells",
 ]
 
 
@@ -30,6 +31,42 @@ def min_image(dx: float, dy: float, lx: float, ly: float, offset: float):
     dx -= n * offset
     dx -= np.floor(dx * (1.0 / lx) + 0.5) * lx
     return dx, dy
+
+
+def unclosed_cells(tissue) -> np.ndarray:
+    """Cells whose polygon, built from sheared minimum-image edge vectors, does not close.
+
+    A cell stretched across half the periodic box (a small tissue at a large strain) has an
+    edge whose minimum image is the wrong one, so its edge vectors no longer sum to zero and
+    its area, perimeter and forces are wrong.
+
+    Parameters
+    ----------
+    tissue : Tissue
+        The configuration (positions, cell tables, box, strain).
+
+    Returns
+    -------
+    ndarray of int64
+        Indices of the cells whose edge vectors sum to more than ``1e-9 L`` (``L`` the
+        smaller box side); empty for a sound configuration.
+    """
+    lx, ly = tissue.box
+    sides = tissue.cell_sides
+    k = np.arange(tissue.cell_vertices.shape[1])
+    used = k[None, :] < sides[:, None]
+    nxt = np.where(k[None, :] + 1 < sides[:, None], k[None, :] + 1, 0)
+    start = tissue.positions[tissue.cell_vertices]
+    end = tissue.positions[np.take_along_axis(tissue.cell_vertices, nxt, axis=1)]
+    with np.errstate(invalid="ignore"):      # non-finite positions: reported elsewhere
+        d = np.where(used[..., None], end - start, 0.0)
+        n = np.floor(d[..., 1] / ly + 0.5)
+        d[..., 1] -= n * ly
+        d[..., 0] -= n * tissue.offset
+        d[..., 0] -= np.floor(d[..., 0] / lx + 0.5) * lx
+        d = np.where(used[..., None], d, 0.0)
+        gap = np.hypot(*d.sum(axis=1).T)
+        return np.flatnonzero(gap > 1e-9 * min(lx, ly))
 
 
 @kernel

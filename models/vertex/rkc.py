@@ -44,7 +44,11 @@ __all__ = ["advance_rkc"]
 _MAX_STAGES = 200
 _RHO_EVERY = 25
 _LAND = 1e-3
-_OK, _INVERTED, _NONFINITE = 0, 1, 2
+_OK, _INVERTED, _NONFINITE, _STALLED = 0, 1, 2, 3
+#: Smallest time step (time units ``zeta / kA``) of every scheme before a run counts as
+#: stalled: three orders below the paper's step at the forced-flip length ``l_force``
+#: (``0.01 l_force / F_max``).
+MIN_STEP = 1e-9
 
 
 @kernel
@@ -192,6 +196,8 @@ def advance_rkc(
             dt = min(dt, h_max)
             last = time + dt >= t_end
             h = t_end - time if last else dt
+            if not last and h < MIN_STEP:
+                return strain, time, steps, n_t1, pass_id, dt, rho, age, _STALLED
             s = max(2, 1 + int(np.sqrt(1.0 + 1.54 * h * rho)))
             ok = _rkc_step(
                 mesh, lx, ly, targets, work, inv_zeta, strain, time, h, rate, frequency, s,

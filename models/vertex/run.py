@@ -25,7 +25,13 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from .checkpoint import save_checkpoint
-from .dynamics import NonFiniteStateError, advance
+from .dynamics import (
+    BoxTooSmallError,
+    NonFiniteStateError,
+    StepStallError,
+    advance,
+    check_box,
+)
 from .observables import measure
 from .system import System
 
@@ -55,6 +61,7 @@ _VOLATILE = ("times", "format", "counters", "rest_state", "dt_next", "rho")
 
 
 def _record(system: System, time: float, t1_count: int, steps: int, orientation: str) -> dict:
+    check_box(system.tissue, time)
     obs = measure(system, orientation)
     bad = [k for k, v in obs.items() if not np.all(np.isfinite(v))]
     if bad or not np.isfinite(system.tissue.strain):
@@ -202,9 +209,9 @@ def run_shear(
                     time, done, n_t1 = advance(
                         system, time, target, now_rate, chunk_steps, frequency
                     )
-                except NonFiniteStateError as exc:
+                except (NonFiniteStateError, StepStallError, BoxTooSmallError) as exc:
                     kept = f"; the last checkpoint {checkpoint} is kept" if checkpoint else ""
-                    raise NonFiniteStateError(f"{exc}{kept}") from None
+                    raise type(exc)(f"{exc}{kept}") from None
                 steps += done
                 t1_count += n_t1
                 rate_steps = (steps - s0) / max(_clock.perf_counter() - wall0, 1e-9)

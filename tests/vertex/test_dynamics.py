@@ -98,3 +98,34 @@ def test_scheme_validated():
         VertexModel(3.8, n_cells=16, scheme="rk4")
     with pytest.raises(ValueError, match="position_tol"):
         VertexModel(3.8, n_cells=16, position_tol=0.0)
+
+
+def test_minimum_image_closure_flags_a_cell_across_half_the_box():
+    """``unclosed_cells``: none in a rest tiling or a sheared copy; a vertex moved by half the
+    box width breaks the closure of some of its three cells (those for which one of its two
+    edges changes image), and of no other."""
+    from rheoframe.models.vertex.geometry import unclosed_cells
+
+    tissue = VertexModel(3.7, n_cells=16, seed=1).rest_state()[0]
+    assert unclosed_cells(tissue).size == 0
+    tissue.strain = 0.37                       # positions stay valid images under any offset
+    assert unclosed_cells(tissue).size == 0
+    tissue.positions[0, 0] += 0.5 * tissue.box[0]
+    broken = set(unclosed_cells(tissue).tolist())
+    assert broken and broken <= set(tissue.vertex_cells[0].tolist())
+
+
+@pytest.mark.parametrize("scheme", ["rkc", "adaptive", "paper"])
+def test_small_tissue_stretched_across_the_box_stops_with_a_clear_error(scheme):
+    """A fuzz case that hung (the error-controlled schemes' steps shrank without end, the
+    paper's inverted a cell): a 16-cell solid sheared at gd = 1 to strain 4 elongates its
+    cells across half the box, where the minimum image, hence every area and force, is
+    wrong.  It stops at the first output where that happens, naming it."""
+    from rheoframe.models.vertex import BoxTooSmallError
+
+    model = VertexModel(3.7, n_cells=16, seed=1, scheme=scheme)
+    with pytest.raises(BoxTooSmallError, match=r"stretched across half the periodic box "
+                                               r"\(side 4.382\) by t = 3.7 \(strain 3.7\)"):
+        model.respond(Flow.simple_shear(1.0), np.linspace(0.0, 4.0, 41))
+    r = model.respond(Flow.simple_shear(1.0), np.linspace(0.0, 3.6, 37))   # still sound
+    assert np.all(np.isfinite(r.stress))
