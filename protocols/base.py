@@ -15,6 +15,7 @@ Every protocol is a frozen dataclass that subclasses :class:`Protocol`:
 from __future__ import annotations
 
 import dataclasses
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -34,9 +35,7 @@ def check_duration(strain: float, rate: float, strain_name: str = "strain") -> N
     """``ValueError`` naming ``strain`` and ``rate`` where the duration ``strain / rate``
     overflows (both are already finite and ``> 0``).
     """
-    with np.errstate(over="ignore"):
-        duration = np.float64(strain) / np.float64(rate)
-    if not np.isfinite(duration):
+    if not math.isfinite(float(strain) / float(rate)):     # float division overflows to inf
         raise ValueError(f"{strain_name} / rate = {strain:g} / {rate:g} overflows: the run's "
                          f"duration must be a finite time (< {np.finfo(float).max:.3g})")
 

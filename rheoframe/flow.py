@@ -7,6 +7,7 @@ flow direction ``x`` and gradient direction ``y`` is ``L = [[0, gd], [0, 0]]``, 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -138,7 +139,11 @@ class Flow:
         """Largest exponential stretching rate of material lines, ``max |Re eig(L)|`` at peak
         rate (1/time): 0 in simple shear, ``|e|`` in planar extension.
         """
-        return float(np.max(np.abs(np.linalg.eigvals(self.velocity_gradient()).real)))
+        (a, b), (c, d) = self.shape
+        half_trace = 0.5 * (a + d)
+        disc = 0.25 * (a - d) ** 2 + b * c      # eigenvalues half_trace +- sqrt(disc)
+        root = math.sqrt(disc) if disc > 0 else 0.0
+        return abs(self.rate) * max(abs(half_trace + root), abs(half_trace - root))
 
     def strain(self, time: np.ndarray | float) -> np.ndarray:
         """Accumulated strain since ``t = 0``: ``rate t``, or ``(rate/frequency) sin(wt)``

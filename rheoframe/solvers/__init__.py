@@ -22,7 +22,8 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, replace
+from copy import copy
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -181,7 +182,13 @@ class Solver(ABC):
         if not hasattr(self, "max_step"):
             raise TypeError(f"{type(self).__name__} cannot bound its step (no max_step "
                             f"setting): stretching flows need it; override Solver.bounded")
-        return replace(self, max_step=min(self.max_step, max_step))  # type: ignore[type-var]
+        if not max_step > 0:
+            raise ValueError(f"max_step must be > 0, got {max_step!r}")
+        if max_step >= self.max_step:
+            return self
+        bounded = copy(self)           # settings already validated; max_step stays > 0
+        object.__setattr__(bounded, "max_step", float(max_step))
+        return bounded
 
 
 def check_solver(solver) -> None:
