@@ -24,12 +24,25 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
-#: Run in each process: put the revision first on the path (and drop the editable install's
-#: finder, which would map the top-level packages to this checkout), then time every case.
+#: Run in each process: import the package from the revision's tree (its pyproject's
+#: ``package-dir``: ``rheoframe.models`` is ``models/``, ...), ahead of any installed copy,
+#: then time every case.
 WORKER = r"""
-import json, sys, time
-sys.path.insert(0, sys.argv[1])
-sys.meta_path = [f for f in sys.meta_path if "editable" not in type(f).__module__]
+import importlib.util, json, os, sys, time, tomllib
+root = sys.argv[1]
+with open(os.path.join(root, "pyproject.toml"), "rb") as fh:
+    dirs = tomllib.load(fh)["tool"]["setuptools"]["package-dir"]
+
+class RevisionFinder:
+    @staticmethod
+    def find_spec(name, path=None, target=None):
+        if name not in dirs:
+            return None
+        where = os.path.join(root, dirs[name])
+        return importlib.util.spec_from_file_location(
+            name, os.path.join(where, "__init__.py"), submodule_search_locations=[where])
+
+sys.meta_path.insert(0, RevisionFinder)
 import numpy as np
 import rheoframe as rf
 P = rf.protocols

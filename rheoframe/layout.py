@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -59,6 +60,27 @@ class StateLayout:
                 ranks[name] = 2
         return cls(tuple(entries), ranks)
 
+    @cached_property
+    def _plan(self) -> tuple[dict, dict]:
+        """Where :meth:`unpack` finds each field: per tensor ``(columns, rows, cols)`` index
+        arrays, per scalar ``(column, reference, rate_power)`` (the last entry of a field
+        wins, as in a plain loop).
+        """
+        tensors: dict[str, tuple[list, list, list]] = {}
+        scalars: dict[str, tuple[int, str | None, int]] = {}
+        for k, v in enumerate(self.variables):
+            if v.field == "time":
+                continue
+            if v.component is not None:
+                i, j = COMPONENTS[v.component]
+                entry = tensors.setdefault(v.field, ([], [], []))
+                for part, value in zip(entry, (k, i, j), strict=True):
+                    part.append(value)
+            else:
+                scalars[v.field] = (k, v.reference, v.rate_power)
+        return ({name: tuple(np.array(part) for part in entry)
+                 for name, entry in tensors.items()}, scalars)
+
     @property
     def size(self) -> int:
         """Number of entries."""
@@ -93,20 +115,21 @@ class StateLayout:
         single = Y.ndim == 1
         Y2 = Y[None, :] if single else Y
         n = Y2.shape[0]
-        fields = {name: np.zeros((n, 2, 2)) if rank == 2 else np.zeros(n)
-                  for name, rank in self.ranks.items()}
-        for k, v in enumerate(self.variables):
-            if v.field == "time":
-                continue
-            if v.component is not None:
-                i, j = COMPONENTS[v.component]
-                fields[v.field][:, i, j] = Y2[:, k]
-            else:
-                ref = parameters[v.reference] if v.reference else 0.0  # type: ignore[index]
-                fields[v.field] = ref + rate ** v.rate_power * Y2[:, k]
+        tensors, scalars = self._plan
+        fields: dict[str, np.ndarray] = {}
         for name, rank in self.ranks.items():
             if rank == 2:
-                fields[name][:, 1, 0] = fields[name][:, 0, 1]
+                T = np.zeros((n, 2, 2))
+                if name in tensors:
+                    columns, rows, cols = tensors[name]
+                    T[:, rows, cols] = Y2[:, columns]
+                    T[:, 1, 0] = T[:, 0, 1]
+                fields[name] = T
+            elif name not in scalars:
+                fields[name] = np.zeros(n)
+        for name, (k, reference, power) in scalars.items():
+            ref = parameters[reference] if reference else 0.0  # type: ignore[index]
+            fields[name] = ref + (Y2[:, k] if power == 0 else rate ** power * Y2[:, k])
         if single:
             return {k: (float(v[0]) if v.ndim == 1 else v[0]) for k, v in fields.items()}
         return fields
