@@ -18,6 +18,8 @@ __all__ = ["Flow", "FlowHistory", "ShearStress"]
 
 SIMPLE_SHEAR = ((0, 1), (0, 0))
 PLANAR_EXTENSION = ((1, 0), (0, -1))
+#: the shape constants, valid and exact: a flow built on one of them skips the checks
+_CANONICAL = (SIMPLE_SHEAR, PLANAR_EXTENSION)
 
 
 @dataclass(frozen=True)
@@ -51,15 +53,16 @@ class Flow:
     frequency: float | None = None
 
     def __post_init__(self) -> None:
-        shape = np.asarray(self.shape, dtype=float)
-        if shape.shape != (2, 2) or not np.all(np.isfinite(shape)):
-            raise ValueError(f"shape must be a finite 2x2 array, got {self.shape!r}")
-        if abs(shape[0, 0] + shape[1, 1]) > 1e-12 * np.abs(shape).max():
-            raise ValueError("shape must be traceless (an incompressible planar flow)")
         rate = real("rate", self.rate)
-        exact = tuple(tuple(int(x) if float(x).is_integer() else float(x) for x in row)
-                      for row in self.shape)
-        object.__setattr__(self, "shape", exact)
+        if not any(self.shape is known for known in _CANONICAL):  # the constants: valid
+            shape = np.asarray(self.shape, dtype=float)
+            if shape.shape != (2, 2) or not np.all(np.isfinite(shape)):
+                raise ValueError(f"shape must be a finite 2x2 array, got {self.shape!r}")
+            if abs(shape[0, 0] + shape[1, 1]) > 1e-12 * np.abs(shape).max():
+                raise ValueError("shape must be traceless (an incompressible planar flow)")
+            exact = tuple(tuple(int(x) if float(x).is_integer() else float(x) for x in row)
+                          for row in self.shape)
+            object.__setattr__(self, "shape", exact)
         object.__setattr__(self, "rate", rate)
         if self.frequency is not None:
             object.__setattr__(self, "frequency", real("frequency", self.frequency, 0.0))
