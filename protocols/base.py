@@ -147,8 +147,9 @@ class Protocol(ABC):
     @contextmanager
     def failures(self, material, where: str = "") -> Iterator[None]:
         """Re-raise a ``SolverError``/``ValueError`` from inside a run with this protocol, its
-        settings, the material and ``where`` (the phase) in front of the message; the type is
-        kept, so callers catch what the material raised.
+        settings, the material and ``where`` (the phase) in front of the message; the type and
+        the error's attributes are kept (a vertex run's ``partial`` response, a resume
+        mismatch's ``differences``), so callers catch and use what the material raised.
         """
         try:
             yield
@@ -161,6 +162,7 @@ class Protocol(ABC):
                 wrapped = type(exc)(f"{self.describe()} on {material!r}{place}: {message}")
             except Exception:          # an exception type with another signature
                 raise exc from None
+            wrapped.__dict__.update(exc.__dict__)     # e.g. a vertex run's ``partial``
             raise wrapped from None
 
     def describe(self) -> str:

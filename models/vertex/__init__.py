@@ -3,11 +3,18 @@
 ``VertexModel(p0, n_cells, seed)`` answers ``respond(flow, times)`` by overdamped
 simulation under Lees-Edwards simple shear, with T1 transitions; ``QuasistaticShear`` gives
 the athermal quasistatic (``gd -> 0``) limit by FIRE minimisation; ``respond_ensemble`` runs
-several models on all cores.  See ``docs/vertex.md``.
+several models on all cores.  A run that stops part-way raises a :class:`VertexRunError`
+whose ``partial`` attribute holds the outputs reached.  See ``docs/vertex.md``.
 """
 
 from .checkpoint import CheckpointError
-from .dynamics import BoxTooSmallError, CellInversionError, NonFiniteStateError, StepStallError
+from .dynamics import (
+    BoxTooSmallError,
+    CellInversionError,
+    NonFiniteStateError,
+    StepStallError,
+    VertexRunError,
+)
 from .ensemble import respond_ensemble
 from .model import VertexModel
 from .observables import ORIENTATIONS
@@ -23,6 +30,7 @@ __all__ = [
     "CellInversionError",
     "NonFiniteStateError",
     "StepStallError",
+    "VertexRunError",
     "CheckpointError",
     "ORIENTATIONS",
     "respond_ensemble",

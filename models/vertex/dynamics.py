@@ -34,6 +34,8 @@ loop is compiled; it stops exactly at ``t_end``.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from numba import prange
 
@@ -46,19 +48,45 @@ from .rkc import MIN_STEP, advance_rkc
 from .system import System
 from .t1 import relax_topology, resolve_t1
 
-__all__ = ["advance", "check_box", "BoxTooSmallError", "CellInversionError", "NonFiniteStateError",
-           "StepStallError", "MIN_STEP"]
+if TYPE_CHECKING:
+    from rheoframe.response import Response
+
+__all__ = ["advance", "check_box", "VertexRunError", "BoxTooSmallError", "CellInversionError",
+           "NonFiniteStateError", "StepStallError", "MIN_STEP"]
 
 
-class CellInversionError(SolverError):
+class VertexRunError(Exception):
+    """Base of the errors that stop a vertex run part-way; each carries what was reached.
+
+    ``except VertexRunError as err`` catches all of them: :class:`CellInversionError`,
+    :class:`BoxTooSmallError` and :class:`StepStallError` (also subclasses of
+    :class:`~rheoframe.solvers.SolverError`) and :class:`NonFiniteStateError` (also a
+    ``FloatingPointError``).
+
+    Attributes
+    ----------
+    partial : Response or None
+        The run's :class:`~rheoframe.response.Response` over the outputs recorded before
+        the failure, exactly as the full run would have returned them up to there, with
+        ``info["partial"] = True`` and ``info["error"]`` (the error's type and message).
+        Set when the error leaves :meth:`VertexModel.respond
+        <rheoframe.models.vertex.VertexModel.respond>` (or ``QuasistaticShear.run``); None
+        when no output was reached (a failure before the first output time, or while the
+        rest state is built).
+    """
+
+    partial: Response | None = None
+
+
+class CellInversionError(SolverError, VertexRunError):
     """A cell area became non-positive: the step was too large for the configuration."""
 
 
-class NonFiniteStateError(FloatingPointError):
+class NonFiniteStateError(FloatingPointError, VertexRunError):
     """Vertex positions or forces became NaN or infinite."""
 
 
-class BoxTooSmallError(SolverError):
+class BoxTooSmallError(SolverError, VertexRunError):
     """A cell stretched across half the periodic box: its minimum-image geometry is wrong."""
 
 
@@ -76,7 +104,7 @@ def check_box(tissue, time: float) -> None:
         )
 
 
-class StepStallError(SolverError):
+class StepStallError(SolverError, VertexRunError):
     """The time step fell below :data:`MIN_STEP`: the run cannot advance (an edge shrinking
     to zero that no T1 can remove).
     """

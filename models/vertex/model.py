@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from collections.abc import Callable
 from pathlib import Path
@@ -11,11 +12,14 @@ import numpy as np
 from rheoframe.flow import Flow, FlowHistory
 from rheoframe.material import Material, NotSupported, SteadyState
 from rheoframe.response import Response
+from rheoframe.validation import Choice, Integer, Real, real
 
 from .checkpoint import check_writable, load_checkpoint
+from .dynamics import VertexRunError
 from .fire import FireResult, minimize
 from .observables import ORIENTATIONS
 from .parameters import VertexParameters
+from .resources import check_memory
 from .run import check_resume, run_shear
 from .steady import steady_window, window_mean
 from .system import System
@@ -30,6 +34,19 @@ _log = logging.getLogger("rheoframe.vertex")
 REPR_DEFAULTS = {"relax_ftol": 1e-8, "relax_etol": 1e-12, "relax_max_steps": 200_000,
                  "orientation": "paper"}
 
+#: The checks of the model's own settings (:mod:`rheoframe.validation`); the physics are
+#: checked by :class:`VertexParameters`.
+RULES = {"n_cells": Integer(16), "seed": Integer(0), "relax_ftol": Real(0.0),
+         "relax_etol": Real(0.0, closed="lower"), "relax_max_steps": Integer(1),
+         "orientation": Choice(tuple(ORIENTATIONS))}
+
+#: The names ``**physics`` accepts (every :class:`VertexParameters` field but ``p0``).
+PHYSICS = tuple(f.name for f in dataclasses.fields(VertexParameters) if f.name != "p0")
+
+#: The fields of a response, in order.
+FIELDS = ("perimeter", "orientation", "t1_count", "energy", "steps", "paper_stress",
+          *(f"orientation_{name}" for name in ORIENTATIONS))
+
 
 class VertexModel(Material):
     """2D vertex model of a confluent tissue, sheared with Lees-Edwards boundaries.
@@ -38,12 +55,19 @@ class VertexModel(Material):
     by FIRE with T1 transitions at zero strain.  ``respond`` integrates the overdamped
     dynamics from it; stresses are in units of ``kA A0^2`` (``A0 = 1``), times in ``zeta / kA``.
 
+    Every setting is checked here, before anything is built (:mod:`rheoframe.validation`:
+    ``TypeError`` for a value of the wrong type, bools included, ``ValueError`` out of range,
+    each naming the parameter), and so is the memory the model will need.
+
     Parameters
     ----------
     p0 : float
         Target shape index ``P0_c / sqrt(A0_c)`` (> 0; transition near 3.85 for this tiling).
     n_cells : int
-        Number of cells ``N_c`` (>= 16; the paper: 4096).
+        Number of cells ``N_c`` (>= 16; the paper: 4096).  A tissue that cannot fit in this
+        machine's memory (an estimated
+        :data:`~rheoframe.models.vertex.resources.MEMORY_PER_CELL` bytes per cell) is
+        refused with a ``ValueError`` naming the estimate.
     seed : int
         Seed of the initial tiling (>= 0).
     relax_ftol : float
@@ -83,26 +107,22 @@ class VertexModel(Material):
         orientation: str = "paper",
         **physics: float | str,
     ) -> None:
-        if int(n_cells) != n_cells or n_cells < 16:
-            raise ValueError(f"n_cells must be an integer >= 16, got {n_cells!r}")
-        if int(seed) != seed or seed < 0:
-            raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
-        if not relax_ftol > 0:
-            raise ValueError(f"relax_ftol must be > 0, got {relax_ftol!r}")
-        if not relax_etol >= 0:
-            raise ValueError(f"relax_etol must be >= 0, got {relax_etol!r}")
-        if int(relax_max_steps) != relax_max_steps or relax_max_steps < 1:
-            raise ValueError(f"relax_max_steps must be an integer >= 1, got {relax_max_steps!r}")
-        if orientation not in ORIENTATIONS:
-            raise ValueError(
-                f"orientation must be one of {sorted(ORIENTATIONS)}, got {orientation!r}"
-            )
-        self.orientation = orientation
+        given = {"n_cells": n_cells, "seed": seed, "relax_ftol": relax_ftol,
+                 "relax_etol": relax_etol, "relax_max_steps": relax_max_steps,
+                 "orientation": orientation}
+        checked = {name: RULES[name](name, value) for name, value in given.items()}
+        unknown = sorted(set(physics) - set(PHYSICS))
+        if unknown:
+            raise TypeError(f"VertexModel has no setting(s) {unknown}; settings are "
+                            f"{sorted([*RULES, 'p0', *PHYSICS])}")
         self.physics = VertexParameters(p0=p0, **physics)
+        check_memory(checked["n_cells"])
+        self.orientation = checked["orientation"]
         self._given = dict(physics)
-        self.n_cells = int(n_cells)
-        self.seed = int(seed)
-        self._relax = (float(relax_ftol), float(relax_etol), int(relax_max_steps))
+        self.n_cells = checked["n_cells"]
+        self.seed = checked["seed"]
+        self._relax = (checked["relax_ftol"], checked["relax_etol"],
+                       checked["relax_max_steps"])
         self._rest: tuple[Tissue, FireResult] | None = None
 
     def __repr__(self) -> str:
@@ -196,9 +216,13 @@ class VertexModel(Material):
 
         Raises
         ------
-        NonFiniteStateError
-            If the state turns NaN or inf (names the time and strain; the last checkpoint
-            is kept).
+        VertexRunError
+            If the run stops part-way: :class:`NonFiniteStateError` (the state turns NaN or
+            inf), ``CellInversionError``, ``BoxTooSmallError``, ``StepStallError`` (the
+            last three subclass :class:`~rheoframe.solvers.SolverError`).  The message names
+            the time and strain (and the last checkpoint, which is kept); the error's
+            ``partial`` attribute is the :class:`Response` over the outputs reached
+            (``info["partial"]`` True, ``info["error"]`` the error), or None if none was.
         """
         if options:
             raise ValueError(f"VertexModel.respond does not support options {sorted(options)}")
@@ -213,11 +237,8 @@ class VertexModel(Material):
             or np.any(np.diff(times) <= 0)
         ):
             raise ValueError("times must be a non-empty increasing 1-D array of finite values >= 0")
-        if not (np.isfinite(checkpoint_interval) and checkpoint_interval >= 0):
-            raise ValueError(
-                f"checkpoint_interval must be a finite number of seconds >= 0, "
-                f"got {checkpoint_interval!r}"
-            )
+        checkpoint_interval = real("checkpoint_interval", checkpoint_interval, 0.0,
+                                   closed="lower")
         header = {"model": "VertexModel", "parameters": self.parameters, "flow": flow.to_dict()}
         resumed = None
         if resume:
@@ -243,26 +264,36 @@ class VertexModel(Material):
             schedule = tuple(
                 (float(end), f.rate) for end, f in zip(flow.ends(), flow.segments, strict=True)
             )
-        records, info = run_shear(
-            system,
-            flow.segments[0].rate if schedule else flow.rate,
-            times,
-            header,
-            schedule=schedule,
-            progress=progress,
-            checkpoint=checkpoint,
-            checkpoint_interval=checkpoint_interval,
-            resumed=resumed,
-            callback=callback,
-            frequency=flow.frequency or 0.0,
-            orientation=self.orientation,
-        )
+        try:
+            records, info = run_shear(
+                system,
+                flow.segments[0].rate if schedule else flow.rate,
+                times,
+                header,
+                schedule=schedule,
+                progress=progress,
+                checkpoint=checkpoint,
+                checkpoint_interval=checkpoint_interval,
+                resumed=resumed,
+                callback=callback,
+                frequency=flow.frequency or 0.0,
+                orientation=self.orientation,
+            )
+        except VertexRunError as exc:
+            records, info = exc.__dict__.pop("partial_outputs", ({}, {}))
+            if records:
+                info.update(rest_state=rest_info, partial=True,
+                            error=f"{type(exc).__name__}: {exc}")
+                exc.partial = self._response(flow, records, info)
+            raise
         info["rest_state"] = rest_info
-        names = ("perimeter", "orientation", "t1_count", "energy", "steps", "paper_stress")
-        names += tuple(f"orientation_{name}" for name in ORIENTATIONS)
+        return self._response(flow, records, info)
+
+    def _response(self, flow: Flow, records: dict, info: dict) -> Response:
+        """The :class:`Response` of a run's recorded outputs."""
         return Response(
             stress=records["stress"],
-            fields={k: records[k] for k in names},
+            fields={k: records[k] for k in FIELDS},
             parameters=self.parameters,
             model="VertexModel",
             flow=flow.to_dict(),

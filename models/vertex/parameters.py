@@ -6,20 +6,25 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from rheoframe.validation import Choice, Real
+
 __all__ = ["VertexParameters", "DEFAULT_TOLERANCE"]
 
 #: default ``position_tol`` per scheme (equal accuracy, ``docs/vertex.md``)
 DEFAULT_TOLERANCE = {"rkc": 1e-3, "adaptive": 1e-4}
 
-
-def _positive(name: str, value: float) -> None:
-    if not (np.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+_POSITIVE = Real(0.0)
+_SCHEMES = Choice(("adaptive", "paper", "rkc"))
+_T1_RULES = Choice(("energy", "always"))
 
 
 @dataclass(frozen=True)
 class VertexParameters:
     """Physical and numerical parameters (units: ``kA = 1``, ``zeta = 1``, length ``sqrt(A0)``).
+
+    Every value is checked by the shared rules of :mod:`rheoframe.validation`: a number of
+    the wrong type (a string, a bool, ``None``) is a ``TypeError``, one out of range a
+    ``ValueError``, each naming the parameter and the allowed range.
 
     Parameters
     ----------
@@ -86,6 +91,8 @@ class VertexParameters:
     dt: float | None = None
 
     def __post_init__(self) -> None:
+        _SCHEMES("scheme", self.scheme)
+        _T1_RULES("t1_rule", self.t1_rule)
         if self.position_tol is None:
             object.__setattr__(self, "position_tol", DEFAULT_TOLERANCE.get(self.scheme, 1e-4))
         for name in (
@@ -102,28 +109,17 @@ class VertexParameters:
             "dt_max",
             "position_tol",
         ):
-            value = getattr(self, name)
-            _positive(name, value)
-            object.__setattr__(self, name, float(value))
+            object.__setattr__(self, name, _POSITIVE(name, getattr(self, name)))
         if self.l_new <= self.l_c:
             raise ValueError(f"l_new must be > l_c = {self.l_c}, got {self.l_new}")
-        if self.scheme not in ("adaptive", "paper", "rkc"):
-            raise ValueError(
-                f"scheme must be 'adaptive', 'paper' or 'rkc', got {self.scheme!r}"
-            )
-        if not (np.isfinite(self.move_fraction) and 0 < self.move_fraction <= 0.5):
-            raise ValueError(f"move_fraction must be in (0, 0.5], got {self.move_fraction!r}")
-        object.__setattr__(self, "move_fraction", float(self.move_fraction))
-        if self.t1_rule not in ("energy", "always"):
-            raise ValueError(f"t1_rule must be 'energy' or 'always', got {self.t1_rule!r}")
+        object.__setattr__(self, "move_fraction",
+                           Real(0.0, 0.5, closed="upper")("move_fraction", self.move_fraction))
         if self.l_force is None:
             object.__setattr__(self, "l_force", 0.2 * self.l_c)
-        if not (np.isfinite(self.l_force) and 0 <= self.l_force < self.l_c):
-            raise ValueError(f"l_force must be in [0, l_c = {self.l_c}), got {self.l_force!r}")
-        object.__setattr__(self, "l_force", float(self.l_force))
+        object.__setattr__(self, "l_force",
+                           Real(0.0, self.l_c, closed="lower")("l_force", self.l_force))
         if self.dt is not None:
-            _positive("dt", self.dt)
-            object.__setattr__(self, "dt", float(self.dt))
+            object.__setattr__(self, "dt", _POSITIVE("dt", self.dt))
 
     def target_areas(self, cell_types: np.ndarray) -> np.ndarray:
         """``A0_c`` per cell, shape (N_c,): type 0 small, type 1 large."""

@@ -13,10 +13,13 @@ from tqdm.auto import tqdm
 
 from rheoframe.flow import Flow
 from rheoframe.response import Response
+from rheoframe.validation import Integer, Real
 
+from .dynamics import VertexRunError
 from .fire import affine_shear, minimize
 from .model import VertexModel
 from .observables import ORIENTATIONS, measure
+from .run import PROGRESS_SECONDS
 
 __all__ = ["QuasistaticShear"]
 
@@ -43,14 +46,14 @@ class QuasistaticShear:
     max_steps: int = 100_000
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.strain) and self.strain > 0):
-            raise ValueError(f"strain must be > 0, got {self.strain!r}")
-        if not (self.step > 0 and self.step <= self.strain):
-            raise ValueError(f"step must be in (0, strain], got {self.step!r}")
-        if not self.ftol > 0:
-            raise ValueError(f"ftol must be > 0, got {self.ftol!r}")
-        if self.max_steps < 1:
-            raise ValueError(f"max_steps must be >= 1, got {self.max_steps!r}")
+        object.__setattr__(self, "strain", Real(0.0)("strain", self.strain))
+        object.__setattr__(self, "step", Real(0.0, self.strain, closed="upper")("step",
+                                                                                 self.step))
+        object.__setattr__(self, "ftol", Real(0.0)("ftol", self.ftol))
+        object.__setattr__(self, "max_steps", Integer(1)("max_steps", self.max_steps))
+        if not np.isfinite(self.strain / self.step):
+            raise ValueError(f"strain / step = {self.strain:g} / {self.step:g} overflows: the "
+                             f"number of strain steps must be finite")
 
     def run(self, material: VertexModel, progress: bool = False) -> Response:
         """Shear ``material``'s rest state quasistatically; one output per strain step.
@@ -60,33 +63,54 @@ class QuasistaticShear:
         Response
             As :meth:`VertexModel.respond`, with ``time`` all NaN (there is no time) and an
             extra field ``converged`` (1.0 where FIRE reached ``ftol``).
+
+        Raises
+        ------
+        NonFiniteStateError
+            If FIRE meets NaN or inf forces; its ``partial`` attribute (see
+            :class:`~rheoframe.models.vertex.dynamics.VertexRunError`) holds the strain steps
+            done, or None if there were none.
         """
         n = int(round(self.strain / self.step))
         system = material.system()
-        rows = []
+        rows: list[dict] = []
         t1_count = steps = 0
-        for k in tqdm(range(n + 1), disable=not progress, desc="quasistatic shear"):
-            if k > 0:
-                affine_shear(system, self.strain * k / n - system.tissue.strain)
-            result = minimize(system, self.ftol, 0.0, self.max_steps)
-            t1_count += result.n_t1
-            steps += result.steps
-            obs = measure(system, material.orientation)
-            obs.update(
-                t1_count=t1_count,
-                steps=steps,
-                converged=float(result.converged),
-            )
-            rows.append(obs)
+        try:
+            for k in tqdm(range(n + 1), disable=not progress, desc="quasistatic shear",
+                          mininterval=PROGRESS_SECONDS):
+                if k > 0:
+                    affine_shear(system, self.strain * k / n - system.tissue.strain)
+                result = minimize(system, self.ftol, 0.0, self.max_steps)
+                t1_count += result.n_t1
+                steps += result.steps
+                obs = measure(system, material.orientation)
+                obs.update(
+                    t1_count=t1_count,
+                    steps=steps,
+                    converged=float(result.converged),
+                )
+                rows.append(obs)
+        except VertexRunError as exc:
+            if rows:
+                exc.partial = self._response(material, rows, n, steps, partial=True,
+                                             error=f"{type(exc).__name__}: {exc}")
+            raise
+        return self._response(material, rows, n, steps)
+
+    def _response(self, material: VertexModel, rows: list[dict], n: int, steps: int,
+                  **info) -> Response:
+        """The :class:`Response` of the first ``len(rows)`` of the ``n + 1`` strain steps."""
         names = ("perimeter", "orientation", "t1_count", "energy", "steps", "paper_stress")
         names += tuple(f"orientation_{name}" for name in ORIENTATIONS)
+        done = len(rows)
         return Response(
             stress=np.array([r["stress"] for r in rows]),
             fields={k: np.array([r[k] for r in rows]) for k in (*names, "converged")},
             parameters=dict(material.parameters, qs_step=self.step, qs_ftol=self.ftol),
             model="VertexModel",
             flow=Flow.simple_shear(0.0).to_dict(),
-            info={"protocol": "QuasistaticShear", "strain": self.strain, "fire_steps": steps},
-            time=np.full(n + 1, np.nan),
-            strain=self.strain * np.arange(n + 1) / n,
+            info={"protocol": "QuasistaticShear", "strain": self.strain, "fire_steps": steps,
+                  **info},
+            time=np.full(done, np.nan),
+            strain=self.strain * np.arange(done) / n,
         )

@@ -5,11 +5,15 @@ Observables are computed only at the output times.  The compiled integrator runs
 is updated, periodic checkpoints are written and Ctrl-C is honoured: SIGINT is deferred to the
 next chunk boundary, where a consistent checkpoint is written before ``KeyboardInterrupt`` is
 re-raised.  Resuming from a checkpoint reproduces the uninterrupted run bit for bit.
+The progress bar redraws at most every :data:`PROGRESS_SECONDS` wall seconds.
 
 With a checkpoint file the first checkpoint is written as soon as the run starts (the rest
 state exists), then every ``checkpoint_interval`` wall seconds and at the end.  A run whose
 state turns NaN or inf stops with :class:`~rheoframe.models.vertex.dynamics.NonFiniteStateError`
-naming the time and strain; the last (finite) checkpoint is kept.
+naming the time and strain; the last (finite) checkpoint is kept.  Every error that stops
+the run part-way (a :class:`~rheoframe.models.vertex.dynamics.VertexRunError`) leaves with the
+outputs recorded so far (``partial_outputs``, which ``VertexModel.respond`` turns into the
+error's ``partial`` response).
 """
 
 from __future__ import annotations
@@ -26,16 +30,18 @@ from tqdm.auto import tqdm
 
 from .checkpoint import save_checkpoint
 from .dynamics import (
-    BoxTooSmallError,
     NonFiniteStateError,
-    StepStallError,
+    VertexRunError,
     advance,
     check_box,
 )
 from .observables import measure
 from .system import System
 
-__all__ = ["run_shear"]
+__all__ = ["run_shear", "check_resume", "PROGRESS_SECONDS"]
+
+#: Least wall time between two redraws of the progress bar (tqdm's ``mininterval``).
+PROGRESS_SECONDS = 0.5
 
 
 @contextlib.contextmanager
@@ -72,17 +78,73 @@ def _record(system: System, time: float, t1_count: int, steps: int, orientation:
     return dict(time=time, strain=system.tissue.strain, t1_count=t1_count, steps=steps, **obs)
 
 
+def _stack(rows: list[dict]) -> dict[str, np.ndarray]:
+    """Recorded outputs as arrays, the output index first (empty if there are none)."""
+    return {k: np.array([r[k] for r in rows]) for k in rows[0]} if rows else {}
+
+
+_ABSENT = object()
+
+
+def _differences(old: dict, new: dict, prefix: str = "") -> list[tuple[str, str]]:
+    """``(setting, "<old> in the checkpoint, <new> here")`` for every entry that differs;
+    the model's parameters are named bare (``p0``), the flow's as ``flow.rate``.
+    """
+    out = []
+    for key in dict.fromkeys([*new, *old]):
+        a, b = old.get(key, _ABSENT), new.get(key, _ABSENT)
+        name = "" if key == "parameters" and not prefix else f"{prefix}{key}."
+        if isinstance(a, dict) and isinstance(b, dict):
+            out += _differences(a, b, name)
+        elif a != b:
+            shown = ["(none)" if v is _ABSENT else repr(v) for v in (a, b)]
+            out.append((name[:-1], f"{shown[0]} in the checkpoint, {shown[1]} here"))
+    return out
+
+
+def _times_difference(saved: list, times: list) -> str | None:
+    """Why the checkpoint's output times are not a prefix of ``times``, or None."""
+    if len(saved) > len(times):
+        return (f"the checkpoint holds {len(saved)} output times, this run only "
+                f"{len(times)}")
+    for i, (a, b) in enumerate(zip(saved, times, strict=False)):
+        if a != b:
+            return f"output time {i} is {a!r} in the checkpoint, {b!r} here"
+    return None
+
+
+class ResumeMismatch(ValueError):
+    """A checkpoint belongs to a different run; ``differences`` names what differs.
+
+    Attributes
+    ----------
+    differences : list of str
+        The settings that differ: model parameters by name (``"p0"``, ``"n_cells"``), flow
+        settings as ``"flow.<name>"``, ``"model"`` and ``"times"`` (the output times).
+    """
+
+    def __init__(self, message: str, differences: list[str]) -> None:
+        super().__init__(message)
+        self.differences = differences
+
+
 def check_resume(header: dict, checkpoint: str | Path, saved: dict) -> None:
-    """Raise ``ValueError`` unless checkpoint header ``saved`` belongs to the run ``header``.
+    """Raise :class:`ResumeMismatch` (a ``ValueError``) unless checkpoint header ``saved``
+    belongs to the run ``header``, naming every setting that differs.
 
     The runs must agree on everything but the output times, of which the checkpoint may
     hold a prefix.
     """
     new = {k: v for k, v in header.items() if k not in _VOLATILE}
     old = {k: v for k, v in saved.items() if k not in _VOLATILE}
-    n_old = len(saved["times"])
-    if old != new or saved["times"] != list(header["times"][:n_old]):
-        raise ValueError(f"{checkpoint} belongs to a different run")
+    found = _differences(old, new)
+    times = _times_difference(list(saved["times"]), list(header["times"]))
+    if times is not None:
+        found.append(("times", times))
+    if found:
+        what = "; ".join(f"{name}: {text}" for name, text in found)
+        raise ResumeMismatch(f"{checkpoint} belongs to a different run ({what})",
+                             [name for name, _ in found])
 
 
 def run_shear(
@@ -151,6 +213,11 @@ def run_shear(
     ------
     NonFiniteStateError
         If the state becomes NaN or inf (the message names the time and strain).
+    VertexRunError
+        Any error that stops the run part-way (those above, ``CellInversionError``,
+        ``BoxTooSmallError``, ``StepStallError``); its ``partial_outputs`` attribute holds
+        ``(records, info)`` as returned, over the outputs recorded before the failure
+        (``records`` empty if there were none).
     """
     times = np.asarray(times, dtype=float)
     header = dict(header, times=times.tolist())
@@ -172,7 +239,7 @@ def run_shear(
                 f"non-finite vertex positions at t = {time:.6g} "
                 f"(strain {system.tissue.strain:.6g}); the last checkpoint {checkpoint} is kept"
             )
-        records = {k: np.array([r[k] for r in rows]) for k in rows[0]} if rows else {}
+        records = _stack(rows)
         meta = dict(header, counters=[int(t1_count), int(steps), len(rows)])
         meta["dt_next"] = float(system.dt_next)
         meta["rho"] = [float(system.rho), int(system.rho_age)]
@@ -187,54 +254,61 @@ def run_shear(
                 save()
             raise KeyboardInterrupt(f"interrupted at t = {time:.6g}; checkpoint: {checkpoint}")
 
+    def summary() -> dict:
+        return {
+            "steps": int(steps),
+            "t1_count": int(t1_count),
+            "t1_refused": int(system.work.counters[0]),
+            "rejected_steps": int(system.work.counters[1]),
+            "wall_time": _clock.perf_counter() - start,
+            "resumed_from": resumed_from,
+        }
+
     bar = tqdm(
         total=float(times[-1]),
         disable=not progress,
         desc="vertex shear",
+        mininterval=PROGRESS_SECONDS,
         bar_format="{l_bar}{bar}| t = {n:.4g}/{total:.4g} [{elapsed}<{remaining}{postfix}]",
     )
     bar.update(time)
-    with _deferred_sigint() as interrupt, bar:
-        for index in range(len(rows), len(times)):
-            while time < times[index]:
-                t0, s0 = time, steps
-                wall0 = _clock.perf_counter()
-                target, now_rate = times[index], rate
-                for end, segment_rate in schedule:  # the segment in force at ``time``
-                    now_rate = segment_rate
-                    if time < end:
-                        target = min(target, end)
-                        break
-                try:
-                    time, done, n_t1 = advance(
-                        system, time, target, now_rate, chunk_steps, frequency
-                    )
-                except (NonFiniteStateError, StepStallError, BoxTooSmallError) as exc:
-                    kept = f"; the last checkpoint {checkpoint} is kept" if checkpoint else ""
-                    raise type(exc)(f"{exc}{kept}") from None
-                steps += done
-                t1_count += n_t1
-                rate_steps = (steps - s0) / max(_clock.perf_counter() - wall0, 1e-9)
-                bar.update(time - t0)
-                bar.set_postfix(strain=f"{system.tissue.strain:.4g}", steps_s=f"{rate_steps:.0f}")
-                now = _clock.perf_counter()
-                if checkpoint is not None and now - last_save > checkpoint_interval:
-                    save()
-                    last_save = now
+    try:
+        with _deferred_sigint() as interrupt, bar:
+            for index in range(len(rows), len(times)):
+                while time < times[index]:
+                    t0, s0 = time, steps
+                    wall0 = _clock.perf_counter()
+                    target, now_rate = times[index], rate
+                    for end, segment_rate in schedule:  # the segment in force at ``time``
+                        now_rate = segment_rate
+                        if time < end:
+                            target = min(target, end)
+                            break
+                    try:
+                        time, done, n_t1 = advance(
+                            system, time, target, now_rate, chunk_steps, frequency
+                        )
+                    except VertexRunError as exc:
+                        kept = f"; the last checkpoint {checkpoint} is kept" if checkpoint else ""
+                        raise type(exc)(f"{exc}{kept}") from None
+                    steps += done
+                    t1_count += n_t1
+                    rate_steps = (steps - s0) / max(_clock.perf_counter() - wall0, 1e-9)
+                    bar.update(time - t0)
+                    bar.set_postfix(strain=f"{system.tissue.strain:.4g}",  # drawn by update,
+                                    steps_s=f"{rate_steps:.0f}", refresh=False)  # when due
+                    now = _clock.perf_counter()
+                    if checkpoint is not None and now - last_save > checkpoint_interval:
+                        save()
+                        last_save = now
+                    stop_if(interrupt["hit"])
+                rows.append(_record(system, time, t1_count, steps, orientation))
+                if callback is not None:
+                    callback(index, rows[-1])
                 stop_if(interrupt["hit"])
-            rows.append(_record(system, time, t1_count, steps, orientation))
-            if callback is not None:
-                callback(index, rows[-1])
-            stop_if(interrupt["hit"])
-        if checkpoint is not None:
-            save()
-    records = {k: np.array([r[k] for r in rows]) for k in rows[0]}
-    info = {
-        "steps": int(steps),
-        "t1_count": int(t1_count),
-        "t1_refused": int(system.work.counters[0]),
-        "rejected_steps": int(system.work.counters[1]),
-        "wall_time": _clock.perf_counter() - start,
-        "resumed_from": resumed_from,
-    }
-    return records, info
+            if checkpoint is not None:
+                save()
+    except VertexRunError as exc:
+        exc.partial_outputs = (_stack(rows), summary())  # type: ignore[attr-defined]
+        raise
+    return _stack(rows), summary()
