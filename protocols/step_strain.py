@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,9 +15,16 @@ from rheoframe.validation import Choice, Integer, Real
 
 from .base import Protocol, check_material
 
-__all__ = ["StepStrain", "relaxation_times", "plain_state", "GRID_RULES"]
+__all__ = ["StepStrain", "relaxation_times", "check_relaxation_grid", "plain_state",
+           "GRID_RULES"]
 
 SPACINGS = ("log", "linear")
+
+#: Smallest output time (and linear spacing) of a relaxation grid: the smallest normal float.
+_TINY = float(np.finfo(float).tiny)
+#: Smallest log10 ratio between consecutive log-spaced outputs: far above the rounding of
+#: the exponents (``~1e-13`` at 300 decades), so consecutive times always differ.
+MIN_LOG_STEP = 1e-10
 
 #: Checks of the settings of a relaxation output grid (:func:`relaxation_times`).
 GRID_RULES = {"duration": Real(0.0), "n": Integer(2), "spacing": Choice(SPACINGS),
@@ -47,6 +55,40 @@ def relaxation_times(duration: float, n: int, spacing: str = "log",
     if spacing == "linear":
         return np.linspace(0.0, duration, n)
     return np.concatenate([[0.0], np.geomspace(duration * 10.0**-decades, duration, n - 1)])
+
+
+def check_relaxation_grid(duration: float, n: int, spacing: str = "log",
+                          decades: float = 6.0) -> None:
+    """``ValueError`` naming the settings unless :func:`relaxation_times` gives ``n``
+    strictly increasing, finite times from 0 (the settings already passed
+    :data:`GRID_RULES`).
+
+    Refused: a log grid whose first time ``duration * 10**-decades`` underflows (below the
+    smallest normal float, e.g. ``decades = 400``), a log grid too narrow for its outputs to
+    differ (``decades / (n - 2) < MIN_LOG_STEP``), a linear grid whose spacing
+    ``duration / (n - 1)`` underflows.
+
+    Raises
+    ------
+    ValueError
+        Naming ``decades`` (or ``duration``, ``n``) and the allowed range.
+    """
+    if spacing == "linear":
+        if not duration / (n - 1) >= _TINY:
+            raise ValueError(f"duration = {duration!r} is too short for n = {n} linearly spaced "
+                             f"outputs: their spacing duration / (n - 1) underflows (must be "
+                             f">= {_TINY:.3g})")
+        return
+    first = duration * 10.0 ** -decades
+    if not first >= _TINY:
+        most = math.log10(duration) - math.log10(_TINY)
+        raise ValueError(f"decades = {decades!r} is too many for duration = {duration!r}: the "
+                         f"first output time duration * 10**-decades = {first:.3g} underflows "
+                         f"(0 < decades <= {most:.4g} here)")
+    if n > 2 and not decades / (n - 2) >= MIN_LOG_STEP:
+        raise ValueError(f"decades = {decades!r} is too few for n = {n} log-spaced outputs: "
+                         f"consecutive times would coincide (decades >= "
+                         f"{MIN_LOG_STEP * (n - 2):.3g} for this n)")
 
 
 def plain_state(fields: dict) -> dict:
@@ -111,6 +153,10 @@ class StepStrain(Protocol):
 
     rules = {"amplitude": Real(0.0), **GRID_RULES, "ramp_time": Real(0.0, optional=True)}
 
+    def check(self) -> None:
+        """The output grid must be strictly increasing (:func:`check_relaxation_grid`)."""
+        check_relaxation_grid(self.duration, self.n, self.spacing, self.decades)
+
     def times(self) -> np.ndarray:
         """Output times of the relaxation, shape ``(n,)``, from the end of the step."""
         return relaxation_times(self.duration, self.n, self.spacing, self.decades)
@@ -126,6 +172,11 @@ class StepStrain(Protocol):
         history = FlowHistory((Flow.simple_shear(self.amplitude / self.ramp_time),
                                Flow.simple_shear(0.0)), (self.ramp_time, np.inf))
         times = self.ramp_time + self.times()
+        if np.any(np.diff(times) <= 0):
+            raise ValueError(f"{self.describe()}: on {type(material).__name__} the relaxation "
+                             f"is timed from the start of the ramp, and its first output times "
+                             f"are lost in ramp_time = {self.ramp_time!r}: give fewer decades "
+                             f"or a shorter ramp")
         with self.failures(material):
             response = material.respond(history, np.concatenate([[0.0], times]), **options)
         cut = slice(1, None)

@@ -189,3 +189,27 @@ def test_the_documented_spec_parses():
     for block in blocks:
         sweep = Sweep.from_dict(tomllib.loads(block))
         assert len(sweep.validate()) == 18 and sweep.axes == ("p0", "seed")
+
+
+# --- issue 16 item 13: settings that can only fail later are refused by the protocol ---------
+
+def test_a_protocol_setting_that_would_fail_later_is_refused_naming_the_grid_point():
+    step = {"name": "StepStrain", "amplitude": 0.1, "duration": 10.0}
+    with pytest.raises(ValueError, match=r"^grid point \{\}: decades = 400.0 is too many"):
+        Sweep("Maxwell", protocol={**step, "decades": 400}).validate()
+    sweep = Sweep("Maxwell", grid={"protocol.decades": [6.0, 400.0]}, protocol=step)
+    with pytest.raises(ValueError, match=r"^grid point \{'protocol.decades': 400.0\}: "
+                                         r"decades = 400.0 is too many"):
+        sweep.validate()
+
+
+def test_vertex_settings_are_checked_for_every_grid_point_before_anything_runs():
+    sweep = Sweep("VertexModel", grid={"seed": [0, True]},
+                  settings={"n_cells": 16, "p0": 3.8}, protocol=STARTUP)
+    with pytest.raises(TypeError, match=r"^grid point \{'seed': True\}: seed must be an "
+                                        r"integer"):
+        sweep.validate()
+    with pytest.raises(ValueError, match=r"grid point \{\}: n_cells = 10000000 needs an "
+                                         r"estimated"):
+        Sweep("VertexModel", settings={"n_cells": 10**7, "p0": 3.8},
+              protocol=STARTUP).validate()

@@ -284,8 +284,9 @@ class Sweep:
     def tasks(self) -> list[Task]:
         """Every task of the grid, in grid order (C order, the last axis fastest).
 
-        Each task's protocol is validated here (bad settings raise ``ValueError`` before
-        anything runs).
+        Each task's protocol is validated here, by the protocol's own checks (bad settings
+        raise ``TypeError``/``ValueError`` prefixed with the grid point, before anything
+        runs).
         """
         cls = self.material_class()
         model = f"{cls.__module__}:{cls.__qualname__}"
@@ -300,8 +301,12 @@ class Sweep:
                     protocol[axis[len(_PROTOCOL_AXIS):]] = value
                 else:
                     parameters[axis] = value
+            try:
+                protocol = canonical_protocol(protocol)
+            except (TypeError, ValueError) as exc:
+                raise type(exc)(f"grid point {point}: {exc}") from None
             tasks.append(Task(index=index, point=point, model=model, parameters=parameters,
-                              protocol=canonical_protocol(protocol), version=version))
+                              protocol=protocol, version=version))
         return tasks
 
     def validate(self) -> list[Task]:
