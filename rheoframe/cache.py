@@ -66,14 +66,24 @@ def cache_dir() -> Path:
     """Directory of the generated modules (created on demand).
 
     ``$RHEOFRAME_CACHE_DIR``, else ``$XDG_CACHE_HOME/rheoframe``, else ``~/.cache/rheoframe``.
+
+    Raises
+    ------
+    OSError
+        One line naming the variable, the path and the problem, e.g.
+        ``NotADirectoryError("RHEOFRAME_CACHE_DIR=/tmp/x is a file, not a directory")``.
     """
+    from .validation import writable_directory
+
     root = os.environ.get("RHEOFRAME_CACHE_DIR")
-    if not root:
-        base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    if root:
+        label = f"RHEOFRAME_CACHE_DIR={root}"
+    else:
+        xdg = os.environ.get("XDG_CACHE_HOME")
+        base = xdg or Path.home() / ".cache"
         root = str(Path(base) / "rheoframe")
-    path = Path(root).expanduser()
-    path.mkdir(parents=True, exist_ok=True)
-    return path
+        label = f"the cache directory {root}" + (" (from XDG_CACHE_HOME)" if xdg else "")
+    return writable_directory(root, label, writable=False)
 
 
 def max_bytes() -> int:

@@ -4,18 +4,24 @@ Protocols, model parameters and solvers all check their inputs here, so a bad va
 same kind of error everywhere: ``TypeError`` for a value of the wrong type (a string, a bool,
 ``None`` where a number is needed), ``ValueError`` for a number outside its allowed range
 (NaN and inf included), each naming the parameter and the range.
+
+User-given directories (output folders, stores, the cache) are checked by
+:func:`writable_directory`: one line naming the path and the problem, before any work.
 """
 
 from __future__ import annotations
 
 import math
 import numbers
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Real", "Integer", "Choice", "RealArray", "Flag", "real", "interval"]
+__all__ = ["Real", "Integer", "Choice", "RealArray", "Flag", "real", "interval",
+           "writable_directory"]
 
 
 def interval(name: str, lower: float, upper: float, closed: str = "") -> str:
@@ -190,3 +196,64 @@ class RealArray:
     def describe(self, name: str) -> str:
         """The allowed values in words, for error messages."""
         return "non-empty 1-D: " + interval(name + "[i]", self.lower, self.upper, self.closed)
+
+
+def _file_above(path: Path) -> Path | None:
+    """The nearest existing ancestor of ``path`` if it is not a directory, else None."""
+    for parent in path.parents:
+        if parent.exists():
+            return None if parent.is_dir() else parent
+    return None
+
+
+def writable_directory(path: str | os.PathLike, label: str, *, create: bool = True,
+                       writable: bool = True) -> Path:
+    """``path`` as a directory that exists (created if ``create``) and can be written into.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The directory.
+    label : str
+        What the user gave, for the message: ``"--out o16"``, ``"RHEOFRAME_CACHE_DIR=/x"``.
+    create : bool
+        Create it (and its parents) when missing.
+    writable : bool
+        Check that a file can be created in it (one is created and removed).
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    NotADirectoryError
+        If ``path`` (or the nearest existing folder above it) is a file:
+        ``"--out o16 is a file, not a directory"``.
+    FileNotFoundError
+        If it is missing and ``create`` is false.
+    OSError
+        If it cannot be created or written (the message names ``label`` and the reason).
+    """
+    path = Path(path).expanduser()
+    if path.exists() and not path.is_dir():
+        raise NotADirectoryError(f"{label} is a file, not a directory")
+    if not path.exists():
+        blocker = _file_above(path)
+        if blocker is not None:
+            raise NotADirectoryError(f"{label} cannot be created: {blocker} is a file, not a "
+                                     f"directory")
+        if not create:
+            raise FileNotFoundError(f"{label} does not exist")
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise type(exc)(f"{label} cannot be created: {exc.strerror or exc}") from None
+    if writable:
+        probe = path / f".rheoframe-write-test-{os.urandom(8).hex()}"
+        try:
+            probe.touch()
+            probe.unlink()
+        except OSError as exc:
+            raise type(exc)(f"{label} is not writable: {exc.strerror or exc}") from None
+    return path

@@ -260,3 +260,72 @@ def test_vertex_flow_curve_task_checkpoints_each_run_and_equals_direct(tmp_path,
     assert point == {"p0": 3.8}
     assert_same_result(stored, direct)
     assert stored.model == "VertexModel"
+
+
+# --- issue 16 items 12 and 15 ------------------------------------------------------------------
+
+def test_a_failed_vertex_task_keeps_its_partial_result(tmp_path, monkeypatch):
+    from rheoframe.models.vertex import StepStallError
+    from rheoframe.models.vertex import run as run_module
+
+    advance, calls = run_module.advance, {"n": 0}
+
+    def stalling(system, time, *args):
+        calls["n"] += 1
+        if calls["n"] == 4:
+            raise StepStallError("injected stall")
+        return advance(system, time, *args)
+
+    monkeypatch.setattr(run_module, "advance", stalling)
+    sweep = rs.Sweep("VertexModel", grid={"p0": [3.9]}, settings={"n_cells": 16},
+                     protocol={"name": "Startup", "rate": 0.2, "strain": 0.4, "n": 11})
+    (task,) = sweep.tasks()
+    store = Store.prepare(tmp_path / "s", sweep)
+    assert execute(task, str(store.root))["status"] == "failed"
+    record = store.failure(task.key)
+    assert record["error"].startswith("StepStallError: Startup(rate=0.2")
+    assert record["partial"] == f"failed/{task.key}.partial.npz"
+    partial = rf.load(store.root / record["partial"])
+    assert partial.time.size == 4 and partial.info["partial"] is True
+    monkeypatch.undo()                                         # the retry succeeds ...
+    assert execute(task, str(store.root))["status"] == "done"
+    assert not store.partial_path(task.key).exists()           # ... and drops the partial
+
+
+def test_a_store_that_is_a_file_is_named(tmp_path, capsys):
+    from rheoframe.cli import main
+
+    target = tmp_path / "store"
+    target.write_text("a file")
+    sweep = rs.Sweep("Maxwell", protocol=STARTUP)
+    with pytest.raises(NotADirectoryError, match=f"^store {target} is a file, not a directory"):
+        Store.prepare(target, sweep)
+    with pytest.raises(NotADirectoryError, match=f"^{target} is a file, not a sweep store"):
+        rs.open(target)
+    spec = tmp_path / "spec.toml"
+    spec.write_text('[material]\nmodel = "Maxwell"\n[protocol]\nname = "Startup"\nrate = 1.0\n'
+                    'strain = 1.0\nn = 5\n')
+    for argv, problem in (
+        (["sweep", "run", str(spec), "--store", str(target), "--quiet"],
+         f"store {target} is a file, not a directory"),
+        (["sweep", "status", str(target)], f"{target} is a file, not a sweep store"),
+    ):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"rheoframe sweep: error: {problem}") and err.count("\n") == 1
+
+
+def test_export_targets_are_checked_first(maxwell_store, tmp_path, capsys):
+    from rheoframe.cli import main
+
+    _, store = maxwell_store
+    target = tmp_path / "taken"
+    target.write_text("a file")
+    for argv, problem in (
+        (["--csv", str(target)], f"--csv {target} is a file, not a directory"),
+        (["--netcdf", str(tmp_path)], f"--netcdf {tmp_path} is a directory, not a file"),
+        (["--netcdf", str(target / "s.nc")], f"{target} is a file, not a directory"),
+    ):
+        assert main(["sweep", "export", str(store.root), *argv]) == 2
+        err = capsys.readouterr().err
+        assert problem in err and err.count("\n") == 1, err

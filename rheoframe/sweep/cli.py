@@ -1,7 +1,10 @@
 """``rheoframe sweep run|status|export``: run a sweep spec into a store, inspect it, export it.
 
 Bad specs and stores raise ``ValueError``/``OSError``, which ``rheoframe`` reports in one line
-(status 2); ``run`` exits with status 1 when tasks failed.
+(status 2), all before any work starts: ``run`` validates every task of the spec (material
+and protocol) and the store, ``export`` its output paths; ``run`` exits with status 1 when
+tasks failed (a failed vertex task's partial result is kept in the store, see
+``rheoframe sweep status``).
 """
 
 from __future__ import annotations
@@ -76,8 +79,11 @@ def _status(args: argparse.Namespace) -> None:
         print()
         return
     print(_summary(status) + f", partial {status['partial']}")
+    store = open_store(args.store)
     for failure in status["failures"]:
-        print(f"failed {failure['point']}: {failure['error']}")
+        record = store.failure(failure["key"]) or {}
+        kept = f" (outputs reached: {record['partial']})" if record.get("partial") else ""
+        print(f"failed {failure['point']}: {failure['error']}{kept}")
 
 
 def _label(point: dict) -> str:
@@ -85,20 +91,31 @@ def _label(point: dict) -> str:
     return re.sub(r"[^A-Za-z0-9_.=+-]", "-", text)
 
 
+def _export_target(args: argparse.Namespace) -> Path:
+    """The checked output of ``export`` (``OSError`` naming the flag and the problem)."""
+    from rheoframe.validation import writable_directory
+
+    if args.csv:
+        return writable_directory(args.csv, f"--csv {args.csv}")
+    path = Path(args.netcdf)
+    if path.is_dir():
+        raise IsADirectoryError(f"--netcdf {path} is a directory, not a file")
+    writable_directory(path.parent, f"--netcdf {path}: its folder {path.parent}")
+    return path
+
+
 def _export(args: argparse.Namespace) -> None:
     from .store import open_store
 
     store = open_store(args.store)
+    target = _export_target(args)
     if args.netcdf:
-        path = Path(args.netcdf)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        store.to_xarray().to_netcdf(path)
-        print(path)
+        store.to_xarray().to_netcdf(target)
+        print(target)
         return
     import pandas as pd
 
-    out = Path(args.csv)
-    out.mkdir(parents=True, exist_ok=True)
+    out = target
     rows = []
     for point, result in store.results():
         name = f"{_label(point)}.csv"

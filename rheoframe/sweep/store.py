@@ -6,6 +6,8 @@ Layout::
     DIR/sweep.json              manifest: format, rheoframe version, spec, tasks in grid order
     DIR/results/<key>.npz       finished results (``Result.save``), one per task
     DIR/failed/<key>.json       error records of tasks that raised
+    DIR/failed/<key>.partial.npz  the outputs a failed vertex run reached (its error's
+                                ``partial`` response), where there were any
     DIR/running/<key>.json      markers of started tasks (host, pid, progress; a heartbeat)
     DIR/checkpoints/<key>*.npz  periodic checkpoints of running vertex tasks
 
@@ -27,6 +29,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from rheoframe.validation import writable_directory
 
 from .spec import Sweep, Task
 
@@ -81,6 +85,8 @@ def open_store(root: str | Path) -> Store:
     ------
     FileNotFoundError
         If ``root`` holds no ``sweep.json``.
+    NotADirectoryError
+        If ``root`` is a file.
     """
     store = Store(root)
     store.manifest()
@@ -115,6 +121,8 @@ class Store:
 
     def manifest(self) -> dict:
         """The manifest (``format``, ``rheoframe``, ``spec``, ``tasks``, ``history``)."""
+        if self.root.exists() and not self.root.is_dir():
+            raise NotADirectoryError(f"{self.root} is a file, not a sweep store (a directory)")
         data = _read_json(self.manifest_path)
         if data is None:
             raise FileNotFoundError(f"{self.root} is not a sweep store (no sweep.json)")
@@ -144,8 +152,12 @@ class Store:
         ValueError
             If the store holds a different sweep or was made by another rheoframe version, or
             ``root`` is a non-empty directory that is not a store.
+        OSError
+            If ``root`` is a file (``NotADirectoryError``) or cannot be created or written;
+            the message names it.
         """
         store = cls(root)
+        writable_directory(store.root, f"store {store.root}")
         tasks = sweep.tasks()
         version = tasks[0].version
         entries = [{"key": t.key, "point": t.point} for t in tasks]
@@ -183,6 +195,10 @@ class Store:
         """Path of a failed task's error record."""
         return self.root / "failed" / f"{key}.json"
 
+    def partial_path(self, key: str) -> Path:
+        """Path of the partial result of a failed task (the outputs its run reached)."""
+        return self.root / "failed" / f"{key}.partial.npz"
+
     def running_path(self, key: str) -> Path:
         """Path of a running task's marker."""
         return self.root / "running" / f"{key}.json"
@@ -210,6 +226,7 @@ class Store:
         for stale in (self.root / "checkpoints").glob(f"{key}.*"):
             stale.unlink(missing_ok=True)
         self.failure_path(key).unlink(missing_ok=True)
+        self.partial_path(key).unlink(missing_ok=True)
         return path
 
     def load_result(self, key: str):
@@ -219,7 +236,12 @@ class Store:
         return load(self.result_path(key))
 
     def write_failure(self, key: str, point: dict, error: BaseException) -> None:
-        """Record that task ``key`` raised ``error``."""
+        """Record that task ``key`` raised ``error``.
+
+        If the error carries a partial result (a vertex run's ``partial`` response: the
+        outputs reached before it stopped), it is saved as :meth:`partial_path` and the
+        record's ``"partial"`` names that file (relative to the store), else is None.
+        """
         _write_json(self.failure_path(key), {
             "key": key,
             "point": point,
@@ -227,7 +249,23 @@ class Store:
             "traceback": "".join(traceback.format_exception(error)),
             "host": socket.gethostname(),
             "time": time.time(),
+            "partial": self._write_partial(key, getattr(error, "partial", None)),
         })
+
+    def _write_partial(self, key: str, partial) -> str | None:
+        """Save a failed task's partial result (best effort: the error record matters more)."""
+        path = self.partial_path(key)
+        path.unlink(missing_ok=True)
+        if partial is None or not hasattr(partial, "save"):
+            return None
+        tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
+        try:
+            partial.save(tmp)
+            os.replace(tmp, path)
+        except (OSError, TypeError, ValueError):
+            tmp.unlink(missing_ok=True)
+            return None
+        return str(path.relative_to(self.root))
 
     def failure(self, key: str) -> dict | None:
         """The error record of task ``key``, or None."""
