@@ -2,8 +2,17 @@
 
 Bad flags are argparse errors (one line naming the flag, exit status 2), checked before any
 simulation starts: ``--strain``, ``--rate``, ``--step`` finite and > 0, ``--n >= 2``,
-``--cells >= 16``, a writable ``--checkpoint``, ``--resume`` only with an existing
-``--checkpoint`` (which is read and validated first; what it resumes is printed).
+``--cells >= 16`` (and small enough to fit in memory), output times that
+``--strain / --rate`` and ``--n`` can represent, a writable ``--out`` directory and
+``--checkpoint``, ``--resume`` only with an existing ``--checkpoint`` (which is read and
+validated first; what it resumes is printed; one of another run is refused, naming the
+flags that differ).
+
+A run that stops part-way (a :class:`~rheoframe.models.vertex.dynamics.VertexRunError`, e.g.
+``StepStallError``) ends in one line on stderr and exit status 2, after saving the outputs
+reached where the full result would go, marked partial in the file names:
+``OUT/vertex_<mode>.partial.csv`` and ``.partial.png`` (whose title says where and why the
+run stopped).
 """
 
 from __future__ import annotations
@@ -16,8 +25,13 @@ import numpy as np
 
 from rheoframe.flow import Flow
 from rheoframe.response import Response
+from rheoframe.validation import writable_directory
 
 __all__ = ["add_subparser", "run"]
+
+#: The flag of each setting a checkpoint's run is compared on (``--resume``).
+FLAGS = {"p0": "--p0", "n_cells": "--cells", "seed": "--seed", "flow.rate": "--rate",
+         "times": "--strain/--n/--rate"}
 
 
 def _positive_float(text: str) -> float:
@@ -130,43 +144,103 @@ def _check_startup(args: argparse.Namespace) -> None:
         error(f"--checkpoint: {exc}")
 
 
-def run(args: argparse.Namespace) -> tuple[Path, Path]:
-    """Run ``rheoframe vertex startup|quasistatic``; returns the CSV and PNG paths."""
+def _startup_times(args: argparse.Namespace) -> np.ndarray:
+    """The output times of ``startup``, refused (argparse error) unless representable."""
+    with np.errstate(over="ignore"):
+        times = np.linspace(0.0, args.strain, args.n) / args.rate
+    if not (np.all(np.isfinite(times)) and np.all(np.diff(times) > 0)):
+        args.parser.error(f"--strain {args.strain:g} / --rate {args.rate:g} with --n {args.n} "
+                          f"gives output times that are not finite and increasing")
+    return times
+
+
+def _model(args: argparse.Namespace):
+    """The :class:`VertexModel` of the flags (its refusals are argparse errors)."""
     from .model import VertexModel
+
+    try:
+        return VertexModel(args.p0, n_cells=args.cells, seed=args.seed)
+    except (TypeError, ValueError) as exc:
+        flag = "--cells" if "n_cells" in str(exc) else "--p0"
+        args.parser.error(f"{flag}: {exc}")
+
+
+def _simulate(args: argparse.Namespace, model, times: np.ndarray | None) -> Response:
+    """The run the flags describe."""
     from .quasistatic import QuasistaticShear
+    from .run import ResumeMismatch
+
+    if times is None:
+        return QuasistaticShear(args.strain, args.step).run(model, progress=not args.quiet)
+    try:
+        return model.respond(
+            Flow.simple_shear(args.rate),
+            times,
+            progress=not args.quiet,
+            checkpoint=args.checkpoint,
+            checkpoint_interval=args.checkpoint_interval,
+            resume=args.resume,
+        )
+    except ResumeMismatch as exc:  # the checkpoint of another run
+        flags = ", ".join(dict.fromkeys(FLAGS.get(d, d) for d in exc.differences))
+        args.parser.error(f"--checkpoint: {exc}; differing flags: {flags}")
+
+
+def _title(args: argparse.Namespace) -> str:
+    if args.mode == "startup":
+        return f"vertex startup: p0 = {args.p0}, rate = {args.rate:g}, N_c = {args.cells}"
+    return f"vertex quasistatic: p0 = {args.p0}, N_c = {args.cells}"
+
+
+def _save(response: Response, out: Path, name: str, title: str) -> tuple[Path, Path]:
+    """Write ``out/<name>.csv`` and ``out/<name>.png``."""
+    csv = response.to_csv(out / f"{name}.csv")
+    png = out / f"{name}.png"
+    _plot(response, png, title)
+    return csv, png
+
+
+def _stopped(args: argparse.Namespace, out: Path, exc: Exception) -> str:
+    """Save a stopped run's partial response (if any); the one-line message to exit with."""
+    what = f"{type(exc).__name__}: {' '.join(str(exc).split())}"
+    partial = getattr(exc, "partial", None)
+    if partial is None:
+        return f"{what}; no output was reached, nothing was saved"
+    strain = float(partial.strain[-1])
+    title = f"PARTIAL (stopped by {type(exc).__name__} after strain {strain:.4g})\n{_title(args)}"
+    csv, png = _save(partial, out, f"vertex_{args.mode}.partial", title)
+    return (f"{what}; the {partial.strain.size} outputs reached (up to strain {strain:.4g}) "
+            f"are saved in {csv} and {png}")
+
+
+def run(args: argparse.Namespace) -> tuple[Path, Path]:
+    """Run ``rheoframe vertex startup|quasistatic``; returns the CSV and PNG paths.
+
+    Raises
+    ------
+    SystemExit
+        With a one-line message (status 2 under ``rheoframe``) after a bad flag, or when the
+        run stops part-way; the outputs reached are then saved as
+        ``OUT/vertex_<mode>.partial.csv`` and ``.partial.png``.
+    """
+    from .dynamics import VertexRunError
 
     if args.mode == "quasistatic" and args.step > args.strain:
         args.parser.error(f"--step must be <= --strain = {args.strain:g}, got {args.step:g}")
+    if args.mode == "quasistatic" and not math.isfinite(args.strain / args.step):
+        args.parser.error(f"--strain {args.strain:g} / --step {args.step:g} overflows")
+    times = _startup_times(args) if args.mode == "startup" else None
+    model = _model(args)
     if args.mode == "startup":
         _check_startup(args)
-    out = Path(args.out)
     try:
-        out.mkdir(parents=True, exist_ok=True)
+        out = writable_directory(args.out, f"--out {args.out}")
     except OSError as exc:
-        args.parser.error(f"--out: cannot create {out}: {exc.strerror}")
-    model = VertexModel(args.p0, n_cells=args.cells, seed=args.seed)
-    if args.mode == "startup":
-        times = np.linspace(0.0, args.strain, args.n) / args.rate
-        try:
-            response = model.respond(
-                Flow.simple_shear(args.rate),
-                times,
-                progress=not args.quiet,
-                checkpoint=args.checkpoint,
-                checkpoint_interval=args.checkpoint_interval,
-                resume=args.resume,
-            )
-        except ValueError as exc:  # the checkpoint of another run
-            if not args.resume:
-                raise
-            args.parser.error(f"--checkpoint: {exc}")
-        title = f"vertex startup: p0 = {args.p0}, rate = {args.rate:g}, N_c = {args.cells}"
-    else:
-        response = QuasistaticShear(args.strain, args.step).run(model, progress=not args.quiet)
-        title = f"vertex quasistatic: p0 = {args.p0}, N_c = {args.cells}"
-    stem = out / f"vertex_{args.mode}"
-    csv = response.to_csv(stem.with_suffix(".csv"))
-    png = stem.with_suffix(".png")
-    _plot(response, png, title)
+        args.parser.error(str(exc))
+    try:
+        response = _simulate(args, model, times)
+    except VertexRunError as exc:
+        raise SystemExit(_stopped(args, out, exc)) from None
+    csv, png = _save(response, out, f"vertex_{args.mode}", _title(args))
     print(f"wrote {csv} and {png}")
     return csv, png
