@@ -5,9 +5,10 @@ Compose a model with a protocol::
     import rheoframe as rf
     r = rf.protocols.Startup(rate=1e-3, strain=10.0).run(rf.models.TissueModel(p0=3.7))
 
-The core (this package) imports none of its plug-ins: ``rf.models`` and ``rf.protocols``
-(the top-level ``models/`` and ``protocols/`` folders) are loaded on first use, and so are
-sympy, numba, pandas, matplotlib and ``scipy.interpolate``.
+The core (this package) imports none of its plug-ins and subpackages: ``rf.models`` and
+``rf.protocols`` (the top-level ``models/`` and ``protocols/`` folders), ``rf.fit`` and
+``rf.sweep`` are attributes loaded on first use (a module ``__getattr__``, as scipy does), and
+so are sympy, numba, pandas, matplotlib and ``scipy.interpolate``.
 """
 
 from __future__ import annotations
@@ -23,9 +24,10 @@ from .model import ConstitutiveModel
 from .response import FlowCurveResponse, Response, Result, ResultFileError, load
 from .solvers import Event, Odeint, Rosenbrock, Scipy, Solver, SolverError
 
-_PLUGINS = ("models", "protocols")
+#: Subpackages loaded on first attribute access.
+_LAZY = ("models", "protocols", "fit", "sweep")
 
-__all__ = ["models", "protocols", "Flow", "FlowHistory", "ShearStress", "Material",
+__all__ = ["models", "protocols", "fit", "sweep", "Flow", "FlowHistory", "ShearStress", "Material",
            "Capabilities", "NotSupported", "SteadyState", "ConstitutiveModel", "Result",
            "Response", "FlowCurveResponse", "ResultFileError", "load", "Scalar",
            "SymmetricTensor", "Parameter", "Crossing", "Event", "Solver", "Rosenbrock", "Scipy",
@@ -34,11 +36,11 @@ __all__ = ["models", "protocols", "Flow", "FlowHistory", "ShearStress", "Materia
 
 
 def __getattr__(name: str):
-    """Load a plug-in package (``models``, ``protocols``) on first use."""
-    if name in _PLUGINS:
+    """Load a subpackage (``models``, ``protocols``, ``fit``, ``sweep``) on first use."""
+    if name in _LAZY:
         return importlib.import_module(f"{__name__}.{name}")
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_PLUGINS))
+    return sorted(set(globals()) | set(_LAZY))

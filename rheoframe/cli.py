@@ -9,21 +9,27 @@ To add a command, add one line to :data:`COMMANDS`.
 User errors (a bad flag or value, a missing file, an input the library refuses with a
 ``ValueError``/``TypeError``) end in one line on stderr and exit status 2, without a
 traceback (``--traceback`` shows it).  Any other exception is a bug and shows its traceback.
+
+Help is plain text: every parser is a :class:`Parser`, whose formatter passes descriptions
+and help strings through :func:`plain_text`, so plug-ins may use their (reST or Markdown)
+module docstrings as descriptions as they are.
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import importlib
+import re
 import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from ._version import __version__
 
-__all__ = ["Command", "COMMANDS", "Parser", "build_parser", "main"]
+__all__ = ["Command", "COMMANDS", "Parser", "build_parser", "main", "plain_text"]
 
 USAGE_ERROR = 2        # exit status of a user error (argparse's)
 INTERRUPTED = 130      # exit status after Ctrl-C (128 + SIGINT)
@@ -48,8 +54,67 @@ COMMANDS: tuple[Command, ...] = (
 )
 
 
+# :role:`text`, :role:`~a.b.name` (-> name), :role:`title <target>` (-> title)
+_ROLE = re.compile(r":[a-z]+(?::[a-z]+)?:`(~?)([^`<]*?)\s*(?:<[^`>]*>)?`")
+_MARKUP = (
+    (re.compile(r"``(.+?)``", re.S), r"\1"),                      # reST literals
+    (re.compile(r"\*\*(\S(?:.*?\S)?)\*\*", re.S), r"\1"),            # bold
+    (re.compile(r"(?<![\w`])`([^`\n]+)`(?![\w`])"), r"\1"),          # Markdown code
+    (re.compile(r"\[([^\]\n]+)\]\(([^)\s]+)\)"), r"\1 (\2)"),          # Markdown links
+    (re.compile(r"(\S)::$", re.M), r"\1:"),                        # reST literal-block marker
+)
+
+
+def _role(match: re.Match) -> str:
+    tilde, text = match.groups()
+    return text.rsplit(".", 1)[-1] if tilde else text.lstrip(".")
+
+
+def plain_text(text: str) -> str:
+    """``text`` (a docstring in reST or Markdown) as plain text, for ``--help``.
+
+    Roles become their text (``:class:`~a.b.Name``` -> ``Name``), literals, bold and
+    Markdown code lose their markers, Markdown links become ``text (url)``, a line-ending
+    ``::`` becomes ``:``.  Layout (lines, indentation) is kept.
+
+    Examples
+    --------
+    >>> plain_text("``rheoframe fit``: see :mod:`rheoframe.fit.spec` and **docs**::")
+    'rheoframe fit: see rheoframe.fit.spec and docs:'
+    """
+    text = _ROLE.sub(_role, text)
+    for pattern, replacement in _MARKUP:
+        text = pattern.sub(replacement, text)
+    return text
+
+
+class _PlainText(argparse.HelpFormatter):
+    """Formats descriptions, epilogs and help strings through :func:`plain_text`."""
+
+    def _format_text(self, text: str) -> str:
+        return super()._format_text(plain_text(text))
+
+    def _expand_help(self, action: argparse.Action) -> str:
+        return plain_text(super()._expand_help(action))
+
+
+@functools.cache
+def _plain_formatter(formatter: type[argparse.HelpFormatter]) -> type[argparse.HelpFormatter]:
+    """``formatter`` (an argparse formatter class) writing plain text."""
+    if issubclass(formatter, _PlainText):
+        return formatter
+    return type(f"Plain{formatter.__name__}", (_PlainText, formatter), {})
+
+
 class Parser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line naming the problem, exit status 2."""
+    """An argument parser whose errors are one line naming the problem, exit status 2, and
+    whose help is plain text (:func:`plain_text`, whatever ``formatter_class`` it is given).
+    """
+
+    def __init__(self, **kwargs: Any) -> None:
+        kwargs["formatter_class"] = _plain_formatter(kwargs.get("formatter_class",
+                                                                argparse.HelpFormatter))
+        super().__init__(**kwargs)
 
     def error(self, message: str) -> NoReturn:
         """Exit with status 2 after one line naming the problem."""

@@ -121,3 +121,47 @@ def test_the_core_imports_no_plug_in():
         if path.name not in ("cli.py", "cache_cli.py"):
             text = path.read_text()
             assert "rheoframe.cli" not in text and "from .cli" not in text, path
+
+
+# --- issue 16 items 15, 18, 21 -----------------------------------------------------------------
+
+def test_a_cache_dir_that_is_a_file_is_one_line_naming_it(tmp_path, monkeypatch, capsys):
+    target = tmp_path / "cache"
+    target.write_text("a file")
+    for root, problem in ((target, f"RHEOFRAME_CACHE_DIR={target} is a file, not a directory"),
+                          (target / "sub", f"RHEOFRAME_CACHE_DIR={target / 'sub'} cannot be "
+                                           f"created: {target} is a file, not a directory")):
+        monkeypatch.setenv("RHEOFRAME_CACHE_DIR", str(root))
+        with pytest.raises(NotADirectoryError, match="^" + problem.replace("(", r"\(")):
+            cache.cache_dir()
+        assert cli.main(["cache", "info"]) == 2
+        err = capsys.readouterr().err
+        assert err == f"rheoframe cache: error: {problem}\n"
+
+
+@pytest.mark.parametrize("command", [["fit"], ["paper"], ["vertex", "startup"], ["sweep", "run"],
+                                     ["cache", "info"], ["figures"]])
+def test_help_is_plain_text(capsys, command):
+    code, out = _main(capsys, *command, "--help")
+    assert code == 0 and out.out.startswith("usage: rheoframe")
+    for markup in ("``", "**", ":mod:`", ":class:`", ":func:`", ":meth:`"):
+        assert markup not in out.out, (markup, out.out)
+
+
+def test_plain_text_drops_rest_and_markdown_markup():
+    text = ("``rheoframe fit``: see :mod:`rheoframe.fit.spec`, :class:`~rheoframe.flow.Flow`, "
+            ":meth:`respond <rheoframe.Material.respond>`, **bold**, `code`, "
+            "[docs](https://x.org/a), a * b * c, 2**3, example::\n    indented\n")
+    assert cli.plain_text(text) == (
+        "rheoframe fit: see rheoframe.fit.spec, Flow, respond, bold, code, docs "
+        "(https://x.org/a), a * b * c, 2**3, example:\n    indented\n")
+
+
+def test_fit_and_sweep_are_lazy_attributes():
+    code = ("import sys, rheoframe as rf\n"
+            "before = sorted(m for m in sys.modules if m.startswith(('rheoframe.fit', "
+            "'rheoframe.sweep')))\n"
+            "print(before, 'fit' in dir(rf), rf.fit.fit.__module__, rf.sweep.Sweep.__name__)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, timeout=300)
+    assert out.stdout.split() == ["[]", "True", "rheoframe.fit.solve", "Sweep"]
