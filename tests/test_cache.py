@@ -181,13 +181,36 @@ def test_package_roots_cover_pyprojects_package_dirs():
         assert any((ROOT / folder).resolve().is_relative_to(root) for root in roots), folder
 
 
+def installed_sources() -> set[Path]:
+    """The .py files rheoframe runs from, found independently of the cache's own search:
+    the checkout's three folders in an editable install, else (a wheel, as packagers test
+    it) the files the distribution's RECORD lists under ``rheoframe/``."""
+    import importlib.metadata
+
+    package = Path(rf.__file__).resolve().parent
+    if package.is_relative_to(ROOT.resolve()):
+        return {p.resolve() for folder in ("rheoframe", "models", "protocols")
+                for p in (ROOT / folder).rglob("*.py") if "__pycache__" not in p.parts}
+    files = importlib.metadata.files("rheoframe") or []
+    return {Path(str(f.locate())).resolve() for f in files
+            if f.suffix == ".py" and f.parts[0] == "rheoframe"}
+
+
 def test_every_source_file_is_hashed():
-    """Not a hand-kept list: every .py of the package, models and protocols included."""
+    """Not a hand-kept list: every .py of the package, models and protocols included,
+    wherever it is installed (editable or from a wheel)."""
+    import rheoframe.models
+    import rheoframe.protocols
+
     hashed = {p.resolve() for p in cache._package_files()}
-    on_disk = {p.resolve() for folder in ("rheoframe", "models", "protocols")
-               for p in (ROOT / folder).rglob("*.py") if "__pycache__" not in p.parts}
-    assert on_disk <= hashed
-    assert {ROOT / "rheoframe" / "flow.py", ROOT / "rheoframe" / "model.py"} <= hashed
+    sources = installed_sources()
+    package = Path(rf.__file__).resolve().parent
+    core = {package / "flow.py", package / "model.py",
+            Path(rheoframe.models.__file__).resolve().parent / "tissue.py",
+            Path(rheoframe.protocols.__file__).resolve().parent / "startup.py"}
+    assert core <= sources                   # the independent list is not empty or partial
+    assert sources <= hashed
+    assert core <= hashed
 
 
 @pytest.mark.parametrize("change", ["version", "source", "library"])
