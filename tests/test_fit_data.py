@@ -190,3 +190,119 @@ def test_default_columns_without_errors_or_not_model_outputs_are_left_out(tmp_pa
                          columns=["shear_stress", "p0"])
     with pytest.raises(ValueError, match=r"extra\.csv: column\(s\) \['p0'\] are not outputs"):
         rff.FitProblem("TissueModel", [d], ["alpha"])
+
+
+def test_dataset_takes_none_for_no_errors_settings_or_fixed():
+    x = np.linspace(0.5, 2.0, 4)
+    d = rff.Dataset("Startup", "strain", x, {"shear_stress": x}, None, None, None)
+    assert d.errors == {} and d.settings == {} and d.fixed == {} and not d.weighted
+    d = rff.Dataset("Startup", "strain", x, {"shear_stress": x}, errors=None,
+                    settings={"rate": 0.5}, fixed=None)
+    assert d.grid().protocol.rate == 0.5
+
+
+def test_unknown_protocol_lists_only_protocols():
+    """The names offered are protocols (and, for data, the fittable ones), never the
+    result classes or functions that rheoframe.protocols also exports."""
+    from rheoframe.fit.grid import protocol_class
+
+    x = np.array([1.0, 2.0])
+    fittable = ("['AmplitudeSweep', 'Cessation', 'Creep', 'ExtensionalFlowCurve', "
+                "'FlowCurve', 'FrequencySweep', 'PlanarExtension', 'Startup', 'StepStrain']")
+    for name, start in (("Nope", "unknown protocol 'Nope'"),
+                        ("OscillatoryResult", "unknown protocol 'OscillatoryResult'"),
+                        ("Oscillatory", "protocol 'Oscillatory' cannot be fitted")):
+        with pytest.raises(ValueError) as info:
+            rff.Dataset(name, "time", x, {"shear_stress": x}, source="d.csv")
+        assert str(info.value) == f"d.csv: {start}; fittable protocols: {fittable}"
+        with pytest.raises(ValueError) as info:
+            rff.from_frame(pd.DataFrame({"time": x}), name, source="f.csv")
+        assert str(info.value) == f"f.csv: {start}; fittable protocols: {fittable}"
+    with pytest.raises(ValueError) as info:
+        protocol_class("registry")
+    listed = str(info.value).split("protocols: ")[1]
+    assert listed == str(sorted(rf.protocols.registry()))
+    for name in ("OscillatoryResult", "SweepResult", "Protocol", "'get'", "'registry'"):
+        assert name not in listed
+
+
+def _maxwell_relaxation(t, G=2.0, lam=3.0):
+    """UCM relaxation modulus after a step, exact: G(t) = G exp(-t / lam)."""
+    return G * np.exp(-t / lam)
+
+
+@pytest.mark.parametrize("times", [np.linspace(0.1, 8.0, 12),               # not from 0
+                                   np.array([0.0, 0.3, 0.35, 1.0, 2.5, 7.0]),  # irregular
+                                   np.geomspace(1e-3, 10.0, 9)])             # log, no t = 0
+def test_step_strain_is_fitted_at_the_data_times(times):
+    """Relaxation data on any time grid: the model runs at the data's own times (not only
+    on the protocol's log grid), so a fit of exact UCM data recovers G and lam."""
+    d = rff.Dataset("StepStrain", "time", times,
+                    {"relaxation_modulus": _maxwell_relaxation(times)},
+                    settings={"amplitude": 0.1})
+    cols = d.grid().run(rf.models.Maxwell(modulus=2.0, relaxation_time=3.0))
+    np.testing.assert_allclose(cols["time"], times, rtol=1e-12)
+    np.testing.assert_allclose(cols["relaxation_modulus"], _maxwell_relaxation(times),
+                               rtol=1e-7)
+    res = rff.fit(rff.FitProblem("Maxwell", [d], ["modulus", "relaxation_time"],
+                                 initial={"modulus": 1.0, "relaxation_time": 1.0}))
+    np.testing.assert_allclose(res.values, [2.0, 3.0], rtol=1e-6)
+
+
+def test_cessation_runs_at_the_data_times():
+    """Relaxation after steady shear of a UCM fluid, Sigma = G lam gd exp(-t / lam), at
+    irregular times from after the stop."""
+    t = np.array([0.01, 0.4, 0.5, 2.0, 6.5])
+    d = rff.Dataset("Cessation", "time", t, {"shear_stress": t},
+                    settings={"rate": 0.2, "strain_before": None})
+    cols = d.grid().run(rf.models.Maxwell(modulus=2.0, relaxation_time=3.0))
+    np.testing.assert_allclose(cols["time"], t, rtol=1e-12)
+    np.testing.assert_allclose(cols["shear_stress"], 2.0 * 3.0 * 0.2 * np.exp(-t / 3.0),
+                               rtol=1e-7)
+
+
+def test_relaxation_times_come_from_the_data():
+    x = np.linspace(0.0, 5.0, 6)
+    for key, value in (("duration", 5.0), ("n", 6), ("spacing", "linear"), ("decades", 3.0)):
+        with pytest.raises(ValueError, match=f"settings.{key} comes from the data's 'time'"):
+            rff.Dataset("StepStrain", "time", x, {"shear_stress": x},
+                        settings={"amplitude": 0.1, key: value}).grid()
+    with pytest.raises(ValueError, match="must be >= 0; the first is -1"):
+        rff.Dataset("Creep", "time", x - 1.0, {"strain": x},
+                    settings={"stress": 0.5}).grid()
+
+
+def test_creep_files_fit_strain_rate_and_compliance(tmp_path):
+    """In creep data the strain (and rate) are what is measured: a file with time and
+    strain has one observed column, not none; the compliance is an observable too."""
+    t = np.geomspace(0.01, 10.0, 8)
+    path = _write(tmp_path, pd.DataFrame({"time": t, "strain": 0.25 + 0.1 * t}), "creep.csv")
+    d = rff.load_dataset(path, "Creep", settings={"stress": 0.5})
+    assert d.x_name == "time" and list(d.observed) == ["strain"]
+    frame = pd.DataFrame({"time": t, "strain": 0.5 * t, "rate": 0.5 + 0 * t,
+                          "compliance": t, "compliance_error": 0.01 + 0 * t})
+    d = rff.from_frame(frame.drop(columns="compliance_error"), "Creep",
+                       settings={"stress": 0.5})
+    assert list(d.observed) == ["strain", "rate", "compliance"]
+    startup = rff.from_frame(frame.rename(columns={"time": "strain", "strain": "time"}),
+                             "Startup", settings={"rate": 0.5})
+    assert list(startup.observed) == ["compliance"]       # strain, time and rate are axes
+
+
+def test_relative_error_option():
+    """relative_error gives every fitted column errors level * |value|; values of 0, error
+    columns as well, or a level outside (0, 1) are refused with the column named."""
+    rates = np.geomspace(0.01, 1.0, 5)
+    frame = pd.DataFrame({"rate": rates, "shear_stress": 6.0 * rates})
+    d = rff.from_frame(frame, "FlowCurve", relative_error=0.03, source="flow.csv")
+    np.testing.assert_allclose(d.errors["shear_stress"], 0.18 * rates, rtol=1e-14)
+    assert d.weighted
+    with pytest.raises(ValueError, match=r"flow\.csv: relative_error cannot weight column "
+                                         r"'shear_stress': it is 0 at row 2"):
+        rff.from_frame(frame.assign(shear_stress=[1.0, 2.0, 0.0, 3.0, 4.0]), "FlowCurve",
+                       relative_error=0.03, source="flow.csv")
+    with pytest.raises(ValueError, match="give '<name>_error' columns or relative_error"):
+        rff.from_frame(frame.assign(shear_stress_error=0.1), "FlowCurve", relative_error=0.03)
+    for bad in (0.0, 1.0, -0.1, True, "2%"):
+        with pytest.raises(ValueError, match="must be a number with 0 < relative_error < 1"):
+            rff.from_frame(frame, "FlowCurve", relative_error=bad)

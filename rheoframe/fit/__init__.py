@@ -16,7 +16,7 @@ residuals, degenerate directions)::
 """
 
 from .columns import result_columns
-from .data import from_frame, from_result, from_store, load_dataset, read_table
+from .data import from_frame, from_result, from_store, load_dataset, read_table, relative_errors
 from .dataset import Dataset
 from .mapping import SCALES
 from .problem import FitProblem, model_class
@@ -25,4 +25,4 @@ from .solve import fit
 
 __all__ = ["Dataset", "FitProblem", "FitResult", "fit", "read_table", "from_frame",
            "load_dataset", "from_result", "from_store", "result_columns", "model_class",
-           "SCALES"]
+           "SCALES", "relative_errors"]

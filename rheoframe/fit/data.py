@@ -1,23 +1,27 @@
 """Data in: CSV/TSV and Excel files, pandas DataFrames, results and sweep stores.
 
 Columns are named like result fields (``shear_stress``, ``perimeter``, ``orientation_xy``,
-``storage_modulus``, ...), with ``<name>_error`` holding standard errors.  The x column is
-``strain``, ``time``, ``rate``, ``frequency`` or ``amplitude``.
+``storage_modulus``, ...), with ``<name>_error`` holding standard errors (or, for data with
+relative noise and no error columns, ``relative_error``: errors proportional to the
+values).  The x column is ``strain``, ``time``, ``rate``, ``frequency`` or ``amplitude``;
+a creep's ``strain`` and ``rate`` are observables, not axes.
 """
 
 from __future__ import annotations
 
+import numbers
 import warnings
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 import numpy as np
 
-from .columns import AXES, result_columns
+from .columns import result_columns
 from .dataset import Dataset
-from .grid import X_COLUMNS
+from .grid import X_COLUMNS, axis_columns, fittable_class
 
-__all__ = ["read_table", "from_frame", "load_dataset", "from_result", "from_store"]
+__all__ = ["read_table", "from_frame", "load_dataset", "from_result", "from_store",
+           "relative_errors"]
 
 _SEPARATORS = {".csv": ",", ".tsv": "\t", ".tab": "\t", ".txt": None}
 _EXCEL = (".xlsx", ".xlsm", ".xls")
@@ -66,10 +70,43 @@ def _numeric(frame, name: str, source: str) -> np.ndarray:
     return values
 
 
+def relative_errors(observed: Mapping[str, np.ndarray], level: float,
+                    source: str = "data") -> dict[str, np.ndarray]:
+    """Standard errors ``level * |value|`` for every column of ``observed``.
+
+    Parameters
+    ----------
+    observed : dict of str to ndarray
+        The fitted columns.
+    level : float
+        Relative error, ``0 < level < 1`` (``0.02`` for 2 % noise).
+    source : str
+        Quoted in error messages.
+
+    Raises
+    ------
+    ValueError
+        If ``level`` is out of range, or a column has a value 0 (whose relative error would
+        be 0); the message names the column and the row.
+    """
+    if isinstance(level, bool) or not isinstance(level, numbers.Real) or not 0 < level < 1:
+        raise ValueError(f"{source}: relative_error = {level!r} must be a number with "
+                         f"0 < relative_error < 1 (e.g. 0.02 for 2 % noise)")
+    errors = {}
+    for name, values in observed.items():
+        values = np.asarray(values, dtype=float)
+        zero = np.flatnonzero(values == 0)
+        if zero.size:
+            raise ValueError(f"{source}: relative_error cannot weight column {name!r}: it is "
+                             f"0 at row {zero[0]}; give a {name + '_error'!r} column instead")
+        errors[name] = float(level) * np.abs(values)
+    return errors
+
+
 def from_frame(frame, protocol: str, *, settings: Mapping | None = None,
                fixed: Mapping | None = None, columns: Iterable[str] | None = None,
                x: str | None = None, source: str = "DataFrame",
-               label: str | None = None) -> Dataset:
+               label: str | None = None, relative_error: float | None = None) -> Dataset:
     """A :class:`Dataset` from a DataFrame.
 
     Parameters
@@ -81,22 +118,29 @@ def from_frame(frame, protocol: str, *, settings: Mapping | None = None,
     settings, fixed : dict, optional
         Protocol settings the data do not determine; parameters fixed for this data set.
     columns : list of str, optional
-        The columns to fit.  Default: every column that is not an x column or an error;
-        if some of them carry errors, only those (a warning names the others); columns
-        the model does not output are then left out with a warning too.
+        The columns to fit.  Default: every column that is not an axis (``strain``,
+        ``time``, ``rate``, ``frequency``, ``amplitude``; a creep's ``strain`` and
+        ``rate`` are observables) or an error; if some of them carry errors, only those (a
+        warning names the others); columns the model does not output are then left out
+        with a warning too.
     x : str, optional
         The x column (default: the first of the protocol's allowed x columns present).
     source : str
         Quoted in error messages (the file name when read from a file).
     label : str, optional
         Name for figures and output files.
+    relative_error : float, optional
+        For data without ``<name>_error`` columns whose noise is relative (data spanning
+        decades, e.g. a flow curve): the standard error of every fitted column is
+        ``relative_error * |value|`` (:func:`relative_errors`).  Not with error columns.
     """
     names = [str(c).strip() for c in frame.columns]
     frame = frame.set_axis(names, axis=1)
-    allowed = X_COLUMNS.get(protocol)
-    if allowed is None:
-        raise ValueError(f"{source}: protocol {protocol!r} cannot be fitted; fittable: "
-                         f"{sorted(X_COLUMNS)}")
+    try:
+        fittable_class(protocol)
+    except ValueError as exc:
+        raise ValueError(f"{source}: {exc}") from None
+    allowed = X_COLUMNS[protocol]
     if x is None:
         x = next((c for c in allowed if c in names), None)
         if x is None:
@@ -109,7 +153,8 @@ def from_frame(frame, protocol: str, *, settings: Mapping | None = None,
         raise ValueError(f"{source}: duplicate column name(s) {dup}")
     explicit = columns is not None
     if columns is None:
-        columns = [c for c in names if c not in AXES and not c.endswith("_error")]
+        axes = axis_columns(protocol)
+        columns = [c for c in names if c not in axes and c != x and not c.endswith("_error")]
         with_errors = [c for c in columns if c + "_error" in names]
         if with_errors and len(with_errors) < len(columns):
             left = [c for c in columns if c not in with_errors]
@@ -127,6 +172,11 @@ def from_frame(frame, protocol: str, *, settings: Mapping | None = None,
     observed = {c: _numeric(frame, c, source) for c in columns}
     errors = {c: _numeric(frame, c + "_error", source) for c in columns
               if c + "_error" in names}
+    if relative_error is not None:
+        if errors:
+            raise ValueError(f"{source}: give '<name>_error' columns or relative_error, not "
+                             f"both (error columns: {[c + '_error' for c in errors]})")
+        errors = relative_errors(observed, relative_error, source)
     return Dataset(protocol, x, _numeric(frame, x, source), observed, errors,
                    dict(settings or {}), dict(fixed or {}), source, label,
                    explicit_columns=explicit)

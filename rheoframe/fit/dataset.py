@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .grid import X_COLUMNS, ProtocolGrid, protocol_class
+from .grid import X_COLUMNS, ProtocolGrid, fittable_class
 
 __all__ = ["Dataset"]
 
@@ -47,11 +47,13 @@ class Dataset:
         ``orientation_xy``, ``first_normal_stress_difference``, ``storage_modulus``, ...).
     errors : dict of str to ndarray, optional
         Standard errors (``> 0``, same units as the column) of some or all columns; used as
-        weights ``1 / error``.
+        weights ``1 / error``.  ``None`` or ``{}``: no errors.
     settings : dict, optional
-        Protocol settings not given by the data (e.g. ``{"rate": 1e-3}`` for a startup).
+        Protocol settings not given by the data (e.g. ``{"rate": 1e-3}`` for a startup);
+        ``None`` for none.
     fixed : dict, optional
-        Model parameters fixed for this data set only (e.g. ``{"p0": 3.6}``).
+        Model parameters fixed for this data set only (e.g. ``{"p0": 3.6}``); ``None`` for
+        none.
     source : str
         Where the data came from (a file name); quoted in every error message.
     label : str, optional
@@ -66,16 +68,19 @@ class Dataset:
     x_name: str
     x: np.ndarray
     observed: dict[str, np.ndarray]
-    errors: dict[str, np.ndarray] = field(default_factory=dict)
-    settings: dict = field(default_factory=dict)
-    fixed: dict[str, float] = field(default_factory=dict)
+    errors: dict[str, np.ndarray] = field(default_factory=dict)   # None accepted: {}
+    settings: dict = field(default_factory=dict)                   # None accepted: {}
+    fixed: dict[str, float] = field(default_factory=dict)          # None accepted: {}
     source: str = "data"
     label: str | None = None
     explicit_columns: bool = True
 
     def __post_init__(self) -> None:
-        protocol_class(self.protocol)
-        allowed = X_COLUMNS.get(self.protocol, ())
+        try:
+            fittable_class(self.protocol)
+        except ValueError as exc:
+            raise ValueError(f"{self.source}: {exc}") from None
+        allowed = X_COLUMNS[self.protocol]
         if self.x_name not in allowed:
             raise ValueError(f"{self.source}: {self.protocol} data need an x column from "
                              f"{allowed}, got {self.x_name!r}")
@@ -104,7 +109,7 @@ class Dataset:
             observed[name] = values
         self.observed = observed
         errors = {}
-        for name, values in self.errors.items():
+        for name, values in (self.errors or {}).items():
             if name not in observed:
                 raise ValueError(f"{self.source}: column {name + '_error'!r} has no "
                                  f"observed column {name!r}")
@@ -118,8 +123,8 @@ class Dataset:
                                  f"row {bad[0]} is {values[bad[0]]:g}")
             errors[name] = values
         self.errors = errors
-        self.settings = dict(self.settings)
-        self.fixed = {k: float(v) for k, v in self.fixed.items()}
+        self.settings = dict(self.settings or {})
+        self.fixed = {k: float(v) for k, v in (self.fixed or {}).items()}
         if self.label is None:
             name = self.source.replace("\\", "/").rsplit("/", 1)[-1]
             stem, dot, suffix = name.rpartition(".")

@@ -2,12 +2,22 @@
 
 Protocol settings that the data determine are read from the x column: the final strain and
 number of outputs of a startup, the rates of a flow curve, the frequencies or amplitudes of
-a sweep, the duration and number of outputs of a relaxation.  The user gives the rest
-(``settings``: the shear rate of a startup, the step amplitude, ...).
+a sweep, the output times of a relaxation or a creep.  The user gives the rest
+(``settings``: the shear rate of a startup, the step amplitude, the creep stress, ...).
+
+**Relaxations and creep at the data's times.**  :class:`StepStrain`, :class:`Creep` and
+:class:`Cessation` compute their outputs at ``protocol.times()`` (from the step, the stress
+jump or the stop).  The fit runs them at the data's own times, whatever their spacing,
+through a private subclass that overrides ``times()`` only (everything else, the step, the
+stress jump, the shear before the stop, is the protocol's own code); where the data start
+after ``t = 0``, ``t = 0`` is prepended and dropped from the outputs.  A creep is
+stress-controlled: its driver has its own integrator, and takes only the fit solver's
+``rtol``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 from dataclasses import dataclass, field
 from typing import Any
@@ -16,9 +26,10 @@ import numpy as np
 
 import rheoframe.protocols as _protocols
 
-from .columns import result_columns
+from .columns import AXES, result_columns
 
-__all__ = ["protocol_class", "ProtocolGrid", "X_COLUMNS"]
+__all__ = ["protocol_class", "fittable_class", "axis_columns", "ProtocolGrid", "X_COLUMNS",
+           "MEASURED_AXES", "RELAXATIONS"]
 
 #: For each protocol, the x columns it can be tabulated against (first = preferred).
 X_COLUMNS = {
@@ -33,23 +44,81 @@ X_COLUMNS = {
     "Cessation": ("time",),
 }
 
+#: Columns named like an axis that a protocol measures rather than imposes (a creep
+#: measures the strain and the rate that hold the stress).
+MEASURED_AXES = {"Creep": ("strain", "rate")}
+
+#: Protocols whose outputs are at ``protocol.times()``, fitted at the data's times.
+RELAXATIONS = ("StepStrain", "Creep", "Cessation")
+
+#: Settings of a relaxation that its time column determines.
+_TIME_SETTINGS = ("duration", "n", "spacing", "decades")
+
+#: Stress-controlled protocols: their driver takes an ``rtol``, not a solver.
+_STRESS_CONTROLLED = ("Creep",)
+
 #: Array-valued settings that are the x column itself.
 _X_SETTING = {"FlowCurve": "rates", "ExtensionalFlowCurve": "rates",
               "FrequencySweep": "frequencies", "AmplitudeSweep": "amplitudes"}
 
 
 def protocol_class(name: str) -> type:
-    """The protocol class called ``name`` (``ValueError`` listing the known ones)."""
-    getter = getattr(_protocols, "get", None)
-    if getter is not None:
-        try:
-            return getter(name)
-        except (KeyError, ValueError):
-            pass
-    cls = getattr(_protocols, name, None) if name in _protocols.__all__ else None
+    """The protocol class called ``name``.
+
+    Raises
+    ------
+    ValueError
+        If no protocol has that name; the message lists the registered protocols (only
+        protocols: not the result classes or functions of :mod:`rheoframe.protocols`).
+    """
+    known = _protocols.registry()
+    if not isinstance(name, str) or name not in known:
+        raise ValueError(f"unknown protocol {name!r}; protocols: {sorted(known)}")
+    return known[name]
+
+
+def fittable_class(name: str) -> type:
+    """The protocol class called ``name``, if the fit can tabulate it against an x column.
+
+    Raises
+    ------
+    ValueError
+        For an unknown protocol, or one the fit cannot use (``Oscillatory``: one run, no
+        x column); the message lists the fittable protocols.
+    """
+    cls = protocol_class(name) if name in X_COLUMNS else None
     if cls is None:
-        raise ValueError(f"unknown protocol {name!r}; known: {sorted(_protocols.__all__)}")
+        what = (f"protocol {name!r} cannot be fitted" if name in _protocols.registry()
+                else f"unknown protocol {name!r}")
+        raise ValueError(f"{what}; fittable protocols: {sorted(X_COLUMNS)}")
     return cls
+
+
+def axis_columns(protocol: str) -> tuple[str, ...]:
+    """Column names that are axes, not observables, in data of ``protocol``.
+
+    Every name of :data:`~rheoframe.fit.columns.AXES` except those the protocol measures
+    (:data:`MEASURED_AXES`: the strain and rate of a creep).
+    """
+    measured = MEASURED_AXES.get(protocol, ())
+    return tuple(a for a in AXES if a not in measured)
+
+
+def _on_times(protocol, times: np.ndarray):
+    """``protocol`` with its output times replaced by ``times`` (nothing else changes).
+
+    A private subclass overriding ``times()``; its name starts with ``_`` so that the
+    registry does not record it, then takes the protocol's own name for messages and
+    ``to_dict``.
+    """
+    cls = type(protocol)
+    frozen = np.array(times, dtype=float)
+    frozen.setflags(write=False)
+    sub = type(f"_{cls.__name__}AtDataTimes", (cls,),
+               {"times": lambda self: frozen, "__module__": __name__,
+                "__doc__": f"{cls.__name__} with its outputs at the data's times."})
+    sub.__name__ = sub.__qualname__ = cls.__name__
+    return sub(**{f.name: getattr(protocol, f.name) for f in dataclasses.fields(protocol)})
 
 
 def _uniform_index(x: np.ndarray) -> tuple[int, np.ndarray] | None:
@@ -93,11 +162,8 @@ class ProtocolGrid:
     index: np.ndarray | None = field(init=False, default=None)
 
     def __post_init__(self) -> None:
-        cls = protocol_class(self.name)
-        allowed = X_COLUMNS.get(self.name)
-        if allowed is None:
-            raise ValueError(f"protocol {self.name!r} cannot be fitted yet; fittable: "
-                             f"{sorted(X_COLUMNS)}")
+        cls = fittable_class(self.name)
+        allowed = X_COLUMNS[self.name]
         if self.x_name not in allowed:
             raise ValueError(f"{self.name} data need an x column from {allowed}, "
                              f"got {self.x_name!r}")
@@ -124,21 +190,50 @@ class ProtocolGrid:
             else:
                 settings.update(strain=float(strain[-1]), n=grid[0])
                 self.index = grid[1]
-        else:   # relaxations: duration and n from the time column
-            settings.setdefault("duration", float(x[-1]))
-            settings.setdefault("n", int(x.size))
+        else:   # relaxations and creep: the output times are the time column
+            times = self._relaxation_times(settings)
         try:
             self.protocol = cls(**settings)
         except TypeError as exc:
             raise ValueError(f"{self.name} settings {sorted(settings)}: {exc}") from None
+        if self.name in RELAXATIONS:
+            self.protocol = _on_times(self.protocol, times)
         self._direct = self.name in ("Startup", "PlanarExtension") and self.index is None
         params = inspect.signature(self.protocol.run).parameters
         self._takes_solver = "solver" in params or any(
             p.kind is p.VAR_KEYWORD for p in params.values())
 
+    def _relaxation_times(self, settings: dict) -> np.ndarray:
+        """The output times of a relaxation or creep (``t = 0`` prepended where the data
+        start later, then dropped by :attr:`index`); fills ``duration`` and ``n``.
+        """
+        for key in _TIME_SETTINGS:
+            if key in settings:
+                raise ValueError(f"settings.{key} comes from the data's {self.x_name!r} "
+                                 f"column; do not give it")
+        if self.x[0] < 0:
+            raise ValueError(f"{self.name} times are measured from the start of the "
+                             f"relaxation or creep and must be >= 0; the first is "
+                             f"{self.x[0]:g}")
+        times = self.x
+        if times[0] > 0:
+            times = np.concatenate([[0.0], times])
+            self.index = np.arange(1, times.size)
+        settings.update(duration=float(times[-1]), n=int(times.size))
+        return times
+
+    def _options(self, solver) -> dict:
+        """The run options that carry ``solver`` (a creep takes its ``rtol`` only)."""
+        if solver is None:
+            return {}
+        if self.name in _STRESS_CONTROLLED:
+            rtol = getattr(solver, "rtol", None)
+            return {} if rtol is None else {"rtol": float(rtol)}
+        return {"solver": solver} if self._takes_solver else {}
+
     def run(self, material, solver=None) -> dict[str, np.ndarray]:
         """Columns of ``material``'s response at the data's x values."""
-        kw = {"solver": solver} if solver is not None and self._takes_solver else {}
+        kw = self._options(solver)
         if self._direct:
             rate = float(self.settings["rate"])
             times = self.x if self.x_name == "time" else self.x / rate
