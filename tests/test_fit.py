@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import re
+import warnings
+
 import numpy as np
 import pytest
 
@@ -238,3 +241,157 @@ def test_problem_validation_messages():
         rff.FitProblem("Maxwell", [d, unweighted], ["modulus"])
     with pytest.raises(ValueError, match="needs settings.rate"):
         rff.Dataset("Startup", "strain", d.x, d.observed).grid()
+
+
+def _fluidity_two_points():
+    """A startup of FluidityMaxwell at two strains (2 values) for its 3 parameters."""
+    x = np.array([0.5, 1.0])
+    c = rff.result_columns(rf.protocols.Startup(rate=0.5, strain=1.0, n=3).run(
+        rf.models.FluidityMaxwell()))
+    return rff.Dataset("Startup", "strain", x, {"shear_stress": c["shear_stress"][1:]},
+                       {"shear_stress": np.full(2, 0.01)}, {"rate": 0.5}, source="two points")
+
+
+def test_fewer_points_than_parameters_is_unidentifiable():
+    """dof < 0 (2 values, 3 parameters): every parameter degenerate with an infinite error,
+    every correlation undefined, the null direction the Jacobian cannot see flagged, and the
+    report and a warning say the data cannot determine the parameters."""
+    problem = rff.FitProblem("FluidityMaxwell", [_fluidity_two_points()],
+                             ["modulus", "tau0", "beta"], initial={"modulus": 1.3})
+    with pytest.warns(UserWarning, match=r"2 fitted value\(s\) for 3 varied parameters "
+                                         r"\(dof = -1\)"):
+        res = rff.fit(problem)
+    assert res.dof == -1 and res.singular_values.shape == (3,)
+    assert np.all(np.isinf(res.errors))
+    assert len(res.degenerate) >= 1 and res.degenerate[-1]["singular_value_ratio"] == 0.0
+    out = res.to_dict()
+    assert all(p["error"] is None for p in out["parameters"].values())
+    assert out["correlation"]["modulus"]["tau0"] is None
+    report = res.report()
+    assert "cannot determine the parameters" in report
+    assert "C(modulus, tau0) = undefined (fewer points than parameters)" in report
+    assert "+/- inf" in report and not re.search(r"\+/- \d", report)
+
+
+def test_unweighted_fit_with_no_degrees_of_freedom_has_unknown_errors():
+    """Without errors the scatter sets the errors; with dof = 0 there is none to measure:
+    the errors are unknown (nan, null in JSON), not the unit-weight numbers."""
+    x = np.array([1.0, 3.0])
+    y = _maxwell_startup_stress(x / 0.5, 0.5, 2.0, 3.0) * np.array([1.01, 0.99])
+    d = rff.Dataset("Startup", "strain", x, {"shear_stress": y}, {}, {"rate": 0.5})
+    with pytest.warns(UserWarning, match="dof = 0: the scatter cannot be estimated"):
+        res = rff.fit(rff.FitProblem("Maxwell", [d], ["modulus", "relaxation_time"]))
+    assert res.dof == 0 and np.all(np.isnan(res.errors))
+    assert res.to_dict()["parameters"]["modulus"]["error"] is None
+    assert "C(modulus, relaxation_time) = undefined (unknown errors)" in res.report()
+
+
+def test_correlation_is_undefined_beside_a_degenerate_direction():
+    """A parameter in a degenerate direction has an infinite error, so its correlations
+    are undefined (null), not 0; the pair of well-determined parameters keeps its own."""
+    rates = np.geomspace(0.01, 1.0, 8)
+    y = 6.0 * rates
+    flow = rff.Dataset("FlowCurve", "rate", rates, {"shear_stress": y}, {"shear_stress": 0.01 * y})
+    res = rff.fit(rff.FitProblem("Maxwell", [flow], ["modulus", "relaxation_time"]))
+    assert np.isnan(res.correlation[0, 1]) and res.correlation[0, 0] == 1.0
+    assert res.to_dict()["correlation"]["modulus"]["relaxation_time"] is None
+    report = res.report()
+    assert ("C(modulus, relaxation_time) = undefined (modulus and relaxation_time in a "
+            "degenerate direction)") in report
+    assert "+0.0000" not in report
+    partly = rff.fit(rff.FitProblem("Maxwell", [_maxwell_dataset(1)],
+                                    ["modulus", "relaxation_time", "orientation_scale"]))
+    c = partly.correlation
+    assert np.isfinite(c[0, 1]) and np.isnan(c[0, 2]) and np.isnan(c[1, 2])
+    assert "C(modulus, orientation_scale) = undefined (orientation_scale in a" in partly.report()
+
+
+def test_bounds_and_initial_of_a_parameter_not_varied_are_refused():
+    d = _maxwell_dataset(0)
+    with pytest.raises(ValueError, match=r"bounds\['relaxation_time'\] is given but "
+                                         r"'relaxation_time' is not varied"):
+        rff.FitProblem("Maxwell", [d], ["modulus"], bounds={"relaxation_time": (1.0, 5.0)})
+    with pytest.raises(ValueError, match=r"initial\['relaxation_time'\] is given but .*"
+                                         r"give the value in fixed"):
+        rff.FitProblem("Maxwell", [d], ["modulus"], initial={"relaxation_time": 2.0})
+    rff.FitProblem("Maxwell", [d], ["modulus"], bounds={"modulus": (1.0, 5.0)},
+                   initial={"modulus": 2.0})      # varied: accepted
+
+
+def _maxwell_flow_curve(seed, relative):
+    """A Maxwell flow curve over 3 decades (Sigma = G lam gd), 2 % relative noise or noise
+    of one size (2 % of the middle value), without errors."""
+    rng = np.random.default_rng(seed)
+    rates = np.geomspace(0.01, 10.0, 16)
+    y = 6.0 * rates
+    noise = 0.02 * (y if relative else np.median(y))
+    return rff.Dataset("FlowCurve", "rate", rates,
+                       {"shear_stress": y + noise * rng.normal(size=y.size)},
+                       source=f"flow seed {seed}")
+
+
+def _growth_warnings(res_or_call):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        res = res_or_call()
+    return res, [str(w.message) for w in caught if "grow with the signal" in str(w.message)]
+
+
+def test_relative_noise_without_errors_is_warned_about():
+    """Unit weights on data with relative noise over decades: the fit warns that the
+    residuals grow with the signal and points to relative errors; with noise of one size
+    it does not; with relative errors given (relative_error) it does not either."""
+    fixed = {"relaxation_time": 3.0}
+    for seed in range(3):
+        res, found = _growth_warnings(lambda seed=seed: rff.fit(rff.FitProblem(
+            "Maxwell", [_maxwell_flow_curve(seed, True)], ["modulus"], fixed=fixed)))
+        assert len(found) == 1 and "shear_stress_error" in found[0]
+        assert "relative_error" in found[0] and found[0] in res.warnings
+        assert "grow with the signal" in res.report()
+        _, found = _growth_warnings(lambda seed=seed: rff.fit(rff.FitProblem(
+            "Maxwell", [_maxwell_flow_curve(seed, False)], ["modulus"], fixed=fixed)))
+        assert found == []
+    d = _maxwell_flow_curve(0, True)
+    weighted = rff.Dataset(d.protocol, d.x_name, d.x, d.observed,
+                           rff.relative_errors(d.observed, 0.02))
+    res, found = _growth_warnings(lambda: rff.fit(rff.FitProblem(
+        "Maxwell", [weighted], ["modulus"], fixed=fixed)))
+    assert found == [] and res.weighted
+
+
+def test_residual_growth_slope():
+    """The slope of log|r| on log|fit| and its standard error, as a straight-line least
+    squares (numpy.polyfit) gives them: 1 for residuals proportional to the signal, 0 for
+    residuals of one size; None over less than a decade or at integration-error level."""
+    from rheoframe.fit.solve import residual_growth
+
+    y = np.geomspace(1.0, 1e3, 20)
+    assert residual_growth(y, 0.01 * y)[0] == pytest.approx(1.0, abs=1e-12)
+    assert residual_growth(y, np.full(20, 0.5))[0] == pytest.approx(0.0, abs=1e-12)
+    r = 0.01 * y**0.7 * np.random.default_rng(0).normal(size=20)
+    (slope, _), cov = np.polyfit(np.log(y), np.log(np.abs(r)), 1, cov="unscaled")
+    rest = np.log(np.abs(r)) - np.polyval([slope, _], np.log(y))
+    se = np.sqrt(cov[0, 0] * (rest @ rest) / 18)
+    np.testing.assert_allclose(residual_growth(y, r), (slope, se), rtol=1e-10)
+    assert residual_growth(np.linspace(1.0, 5.0, 20), r) is None        # under a decade
+    assert residual_growth(y, 1e-9 * y) is None                         # exact data
+
+
+def test_leverages_studentize_the_residuals():
+    """Leverages are the hat matrix's diagonal (summing to the rank); residual_growth
+    divides each residual by sqrt(1 - h) and leaves out points with h = 1."""
+    from rheoframe.fit.solve import leverages, residual_growth
+
+    rng = np.random.default_rng(1)
+    J = rng.normal(size=(20, 3))
+    h = leverages(J)
+    np.testing.assert_allclose(h, np.diag(J @ np.linalg.pinv(J)), atol=1e-12)
+    assert h.sum() == pytest.approx(3.0)
+    assert leverages(np.column_stack([J, J[:, 0]])).sum() == pytest.approx(3.0)  # degenerate
+    y = np.geomspace(1.0, 1e3, 20)
+    r = 0.01 * y * rng.normal(size=20)
+    h = np.linspace(0.0, 0.9, 20)
+    np.testing.assert_allclose(residual_growth(y, r, h), residual_growth(y, r / np.sqrt(1 - h)))
+    h[-1] = 1.0
+    np.testing.assert_allclose(residual_growth(y, r, h),
+                               residual_growth(y[:-1], r[:-1] / np.sqrt(1 - h[:-1])))

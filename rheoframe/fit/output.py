@@ -1,5 +1,11 @@
 """Writing a fit: ``parameters.json``, a text report, fitted curves as CSV, one figure per
 data set (data with error bars, the fitted curve, normalised residuals).
+
+The figures are those of :meth:`FitResult.plot <rheoframe.fit.FitResult.plot>`
+(:func:`fit_figure`), written at the paper figures' resolution
+(:data:`rheoframe.figures.DEFAULT_DPI`, 300 dpi) with every axis labelled with its units
+(:func:`axis_label`).  The units are the data's own: a fit measures the model's scales (the
+modulus ``C``, the time ``tau0``) in them.
 """
 
 from __future__ import annotations
@@ -11,25 +17,88 @@ from pathlib import Path
 import numpy as np
 
 from .dataset import Dataset
+from .grid import RELAXATIONS
 from .problem import FitProblem
 from .report import FitResult
 
-__all__ = ["dense_x", "write_outputs", "plot_dataset"]
+__all__ = ["dense_x", "write_outputs", "plot_dataset", "fit_figure", "axis_label", "LABELS"]
 
 _LOG_AXES = ("rate", "frequency", "amplitude")
+
+#: Axis label (mathtext) and unit of each column a fit figure draws, in the data's units.
+LABELS = {
+    "strain": (r"strain $\gamma$", "dimensionless"),
+    "time": (r"time $t$", "time units"),
+    "rate": (r"shear rate $\dot\gamma$", "1/time"),
+    "frequency": (r"angular frequency $\omega$", "rad/time"),
+    "amplitude": (r"strain amplitude $\gamma_0$", "dimensionless"),
+    "shear_stress": (r"shear stress $\Sigma_{xy}$", "stress units"),
+    "first_normal_stress_difference": (r"$N_1 = \Sigma_{xx} - \Sigma_{yy}$", "stress units"),
+    "stress_xx": (r"stress $\Sigma_{xx}$", "stress units"),
+    "stress_xy": (r"stress $\Sigma_{xy}$", "stress units"),
+    "stress_yy": (r"stress $\Sigma_{yy}$", "stress units"),
+    "perimeter": (r"cell perimeter $p$", "dimensionless"),
+    "orientation_xx": (r"orientation $\sigma_{xx}$", "dimensionless"),
+    "orientation_xy": (r"orientation $\sigma_{xy}$", "dimensionless"),
+    "orientation_yy": (r"orientation $\sigma_{yy}$", "dimensionless"),
+    "storage_modulus": (r"storage modulus $G'$", "stress units"),
+    "loss_modulus": (r"loss modulus $G''$", "stress units"),
+    "relaxation_modulus": (r"relaxation modulus $G(t)$", "stress units"),
+    "compliance": (r"creep compliance $J = \gamma / \Sigma_0$", "1/stress"),
+}
+#: Labels that differ in extensional protocols.
+_EXTENSION = {"strain": (r"Hencky strain $\epsilon$", "dimensionless"),
+              "rate": (r"extension rate $\dot\epsilon$", "1/time")}
+#: Size of a fit figure per observed column, inches (the paper panels are 4.6 in wide).
+FIGURE_SIZE = (4.6, 4.4)
+
+
+def axis_label(name: str, protocol: str = "") -> tuple[str, str]:
+    """Label and unit of column ``name`` in a fit figure.
+
+    Parameters
+    ----------
+    name : str
+        A column name (``shear_stress``, ``rate``, ...).
+    protocol : str
+        The data set's protocol (extensional protocols label strain and rate as Hencky
+        strain and extension rate).
+
+    Returns
+    -------
+    (str, str)
+        The label (mathtext) and its unit (``"dimensionless"``, ``"stress units"``, ...);
+        a column not in :data:`LABELS` is labelled by its name, in ``"units of the data"``.
+    """
+    if "Extension" in protocol and name in _EXTENSION:
+        return _EXTENSION[name]
+    return LABELS.get(name, (name.replace("_", " "), "units of the data"))
+
+
+def _labelled(name: str, protocol: str) -> str:
+    label, unit = axis_label(name, protocol)
+    return f"{label} ({unit})"
 
 
 def dense_x(dataset: Dataset, n: int = 300) -> np.ndarray:
     """A fine grid spanning the data's x range, for drawing the fitted curve.
 
     Startups: uniform from 0 (so the protocol runs on its own grid); rates, frequencies
-    and amplitudes: log-spaced; relaxation times: the data's own grid.
+    and amplitudes: log-spaced; relaxation and creep times: log-spaced from the first
+    positive time where the data span two decades or more, else uniform (``t = 0`` kept
+    where the data have it).
     """
     x = dataset.x
     if dataset.x_name in _LOG_AXES and x[0] > 0:
         return np.geomspace(x[0], x[-1], n)
     if dataset.protocol in ("Startup", "PlanarExtension") and x[0] >= 0:
         return np.linspace(0.0, x[-1], n)
+    if dataset.protocol in RELAXATIONS:
+        first = x[x > 0][0]
+        if x[-1] >= 100 * first:
+            grid = np.geomspace(first, x[-1], n)
+            return np.concatenate([[0.0], grid]) if x[0] == 0 else grid
+        return np.linspace(x[0], x[-1], n)
     return x
 
 
@@ -53,50 +122,108 @@ def _labels(problem: FitProblem) -> list[str]:
     return out
 
 
-def plot_dataset(problem: FitProblem, result: FitResult, index: int, path: str | Path,
-                 curve: dict | None = None) -> Path:
-    """One figure for data set ``index``: per column, data +- error and the fit (top),
-    residuals in units of the error (bottom).
-    """
-    import matplotlib
+def _rc() -> dict:
+    """Matplotlib settings of the fit figures: the paper figures' font sizes and lines."""
+    return {"font.size": 8, "axes.labelsize": 8, "axes.titlesize": 8, "xtick.labelsize": 7,
+            "ytick.labelsize": 7, "legend.fontsize": 7, "axes.linewidth": 0.6,
+            "xtick.major.width": 0.6, "ytick.major.width": 0.6, "pdf.fonttype": 42,
+            "svg.fonttype": "none"}
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+
+def _log_x(d: Dataset) -> bool:
+    if d.x[0] <= 0:
+        return False
+    return d.x_name in _LOG_AXES or (d.protocol in RELAXATIONS and d.x[-1] >= 100 * d.x[0])
+
+
+def fit_figure(problem: FitProblem, result: FitResult, index: int,
+               curve: dict | None = None):
+    """The figure of data set ``index`` of a fit (what :meth:`FitResult.plot` returns).
+
+    Per observed column: the data with their error bars and the fitted curve on a fine
+    grid (:func:`dense_x`) on top, the residuals below (in units of the error when the data
+    carry errors); every axis labelled with its units (:func:`axis_label`).
+
+    Parameters
+    ----------
+    problem : FitProblem
+        The problem fitted.
+    result : FitResult
+        Its result.
+    index : int
+        Which data set.
+    curve : dict, optional
+        The fitted curve, ``{"x": xs, column: values, ...}`` (default: computed).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        At print size (:data:`FIGURE_SIZE` per column); not registered with pyplot.
+    """
+    import matplotlib as mpl
+    from matplotlib.figure import Figure
 
     d = problem.datasets[index]
-    theta = _theta(problem, result)
     if curve is None:
         xs = dense_x(d)
-        curve = {"x": xs, **problem.predict(theta, d, xs)}
+        curve = {"x": xs, **problem.predict(_theta(problem, result), d, xs)}
     names = list(d.observed)
-    fig, axes = plt.subplots(2, len(names), figsize=(4.2 * len(names), 4.6), squeeze=False,
-                             sharex="col", gridspec_kw={"height_ratios": [3, 1]})
-    for j, name in enumerate(names):
-        top, bottom = axes[0, j], axes[1, j]
-        err = d.errors.get(name)
-        top.errorbar(d.x, d.observed[name], yerr=err, fmt="o", ms=3, color="0.35",
-                     ecolor="0.7", elinewidth=0.8, label="data", zorder=1)
-        top.plot(curve["x"], curve[name], color="C3", lw=1.6, label="fit", zorder=2)
-        top.set_ylabel(name.replace("_", " "))
-        res = result.residuals[index][name]
-        bottom.axhline(0.0, color="0.5", lw=0.8)
-        bottom.plot(d.x, res, "o", ms=2.5, color="C0")
-        bottom.set_ylabel("residual / error" if err is not None else "residual")
-        bottom.set_xlabel(d.x_name)
-        if d.x_name in _LOG_AXES and d.x[0] > 0:
-            bottom.set_xscale("log")
-            y = d.observed[name]
-            if np.all(y > 0) and y.max() > 10 * y.min():
-                top.set_yscale("log")
-        if j == 0:
-            top.legend(frameon=False, fontsize=8)
-    fixed = ", ".join(f"{k}={v:g}" for k, v in d.fixed.items())
-    fig.suptitle(f"{d.label}: {d.protocol}" + (f" ({fixed})" if fixed else "")
-                 + f"\nreduced chi2 = {result.reduced_chi2:.3g} (joint fit)", fontsize=9)
-    fig.tight_layout()
+    width, height = FIGURE_SIZE
+    with mpl.rc_context(_rc()):
+        fig = Figure(figsize=(width * len(names), height), layout="constrained")
+        axes = fig.subplots(2, len(names), squeeze=False, sharex="col",
+                            gridspec_kw={"height_ratios": [3, 1]})
+        for j, name in enumerate(names):
+            _draw_column(axes[0, j], axes[1, j], d, name, curve, result.residuals[index][name])
+        fixed = ", ".join(f"{k}={v:g}" for k, v in d.fixed.items())
+        fig.suptitle(f"{d.label}: {d.protocol}" + (f" ({fixed})" if fixed else "")
+                     + f"; reduced chi2 = {result.reduced_chi2:.3g} (joint fit)")
+    return fig
+
+
+def _draw_column(top, bottom, d: Dataset, name: str, curve: dict, res: np.ndarray) -> None:
+    """Data, fit and residuals of one column on a pair of axes."""
+    err = d.errors.get(name)
+    top.errorbar(d.x, d.observed[name], yerr=err, fmt="o", ms=3, color="0.35",
+                 ecolor="0.7", elinewidth=0.8, label="data", zorder=1)
+    top.plot(curve["x"], curve[name], color="C3", lw=1.4, label="fit", zorder=2)
+    top.set_ylabel(_labelled(name, d.protocol))
+    bottom.axhline(0.0, color="0.5", lw=0.8)
+    bottom.plot(d.x, res, "o", ms=2.5, color="C0")
+    unit = axis_label(name, d.protocol)[1]
+    bottom.set_ylabel("residual / error\n(dimensionless)" if err is not None
+                      else f"residual\n({unit})")
+    bottom.set_xlabel(_labelled(d.x_name, d.protocol))
+    if _log_x(d):
+        bottom.set_xscale("log")
+        y = d.observed[name]
+        if np.all(y > 0) and y.max() > 10 * y.min():
+            top.set_yscale("log")
+    top.legend(frameon=False)
+
+
+def plot_dataset(problem: FitProblem, result: FitResult, index: int, path: str | Path,
+                 curve: dict | None = None, dpi: int | None = None) -> Path:
+    """Write the figure of data set ``index`` (:func:`fit_figure`) to ``path``.
+
+    Parameters
+    ----------
+    problem, result, index, curve
+        As in :func:`fit_figure`.
+    path : str or Path
+        The image file (format from the suffix).
+    dpi : int, optional
+        Resolution (default: the paper figures', :data:`rheoframe.figures.DEFAULT_DPI`).
+    """
+    import matplotlib as mpl
+
+    from rheoframe.figures import DEFAULT_DPI
+
+    fig = fit_figure(problem, result, index, curve)
     path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    opts = {"pil_kwargs": {"compress_level": 1}} if path.suffix.lower() == ".png" else {}
+    with mpl.rc_context(_rc()):
+        fig.savefig(path, dpi=DEFAULT_DPI if dpi is None else dpi, **opts)
     return path
 
 

@@ -87,9 +87,11 @@ class FitProblem:
         Parameters to fit: model parameters and observation scales
         (:data:`~rheoframe.fit.mapping.SCALES`, e.g. ``orientation_scale``).
     initial : dict, optional
-        Starting values (default: each parameter's default).
+        Starting values of varied parameters (default: each parameter's default); a value
+        for a parameter not varied is refused (fix it instead).
     bounds : dict of str to (lower, upper), optional
-        Narrower bounds than the Parameter's allowed range.
+        Narrower bounds than the Parameter's allowed range, for varied parameters only (a
+        bound on a parameter not varied is refused).
     fixed : dict, optional
         Parameters fixed for every data set.
     solver : Solver, optional
@@ -120,6 +122,7 @@ class FitProblem:
                                  f"parameters: {sorted(self.specs)}")
         if len(set(self.vary)) != len(self.vary):
             raise ValueError(f"vary lists a parameter twice: {self.vary}")
+        self._check_varied(initial or {}, bounds or {})
         self.fixed = {k: self.specs[k].validate(v) for k, v in (fixed or {}).items()}
         for d in self.datasets:
             for k, v in d.fixed.items():
@@ -158,6 +161,18 @@ class FitProblem:
         from rheoframe.solvers import Rosenbrock
 
         return Rosenbrock(rtol=1e-10)
+
+    def _check_varied(self, initial: Mapping, bounds: Mapping) -> None:
+        """``ValueError`` for a start value or bounds of a parameter that is not varied
+        (they would be ignored: the parameter keeps its fixed or default value).
+        """
+        advice = {"bounds": "add it to vary, or drop the bounds",
+                  "initial": "add it to vary, or give the value in fixed to hold it there"}
+        for what, given in (("bounds", bounds), ("initial", initial)):
+            for name in given:
+                if name not in self.vary:
+                    raise ValueError(f"{what}[{name!r}] is given but {name!r} is not varied "
+                                     f"(vary = {self.vary}): {advice[what]}")
 
     def _bounds(self, bounds: Mapping) -> tuple[np.ndarray, np.ndarray]:
         lo, hi = [], []

@@ -6,9 +6,17 @@ Jacobian of the weighted residuals.  With standard errors in the data the covari
 used as is (absolute errors, as ``curve_fit(absolute_sigma=True)``); without them it is
 scaled by the reduced chi-square (as lmfit and ``curve_fit`` do by default).  Directions in
 parameter space along which the data barely constrain the fit are found from the singular
-values ``s`` of ``J``: a direction with ``s_i / s_max < 1e-6`` is *degenerate* and every
-parameter with weight in it has an infinite error (``null`` in JSON); any pair of
-parameters with ``|correlation| > 0.95`` is reported as strongly correlated.
+values ``s`` of ``J`` (``k`` of them, zeros included when there are fewer points than
+parameters): a direction with ``s_i / s_max < 1e-6`` is *degenerate* and every parameter
+with weight in it has an infinite error (``null`` in JSON); the correlation of such a
+parameter with any other is undefined (``nan``, ``null`` in JSON); any pair of parameters
+with ``|correlation| > 0.95`` is reported as strongly correlated.
+
+**Unidentifiable fits.**  With fewer fitted values than varied parameters (``dof < 0``) the
+data cannot determine the parameters at all: every parameter gets an infinite error, every
+correlation is undefined, and :attr:`FitResult.warnings` says so (``rheoframe fit``
+refuses such a fit before running it).  Without errors in the data and with ``dof = 0``,
+the scatter cannot be estimated: the errors are ``nan`` (unknown).
 """
 
 from __future__ import annotations
@@ -16,6 +24,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -27,6 +36,18 @@ CORRELATED = 0.95
 
 def _number(x: float) -> float | None:
     return float(x) if np.isfinite(x) else None
+
+
+def _correlation(cov: np.ndarray, err: np.ndarray) -> np.ndarray:
+    """``cov_ij / (err_i err_j)``; ``nan`` (undefined) wherever either error is not finite
+    (a parameter in a degenerate direction, or an unknown error); 1 on the diagonal.
+    """
+    known = np.isfinite(err) & (err > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        corr = cov / np.outer(err, err)
+    corr = np.where(np.outer(known, known) & np.isfinite(corr), corr, np.nan)
+    np.fill_diagonal(corr, 1.0)
+    return corr
 
 
 @dataclass
@@ -62,6 +83,12 @@ class FitResult:
         Whether the covariance was multiplied by the reduced chi-square.
     success : bool, message : str, nfev : int, starts : list of float
         Solver status, function evaluations, and the final cost of each start.
+    warnings : list of str
+        What the report's ``[[Warnings]]`` says beyond the flags above: an unidentifiable
+        fit (``dof < 0``), errors that cannot be estimated, residuals that grow with the
+        signal (relative noise fitted with unit weights).
+    problem : FitProblem or None
+        The problem fitted (for :meth:`plot`); not saved.
     """
 
     names: list[str]
@@ -88,6 +115,8 @@ class FitResult:
     datasets: list[dict] = field(default_factory=list)
     failures: int = 0
     covariance_scaled: bool = False
+    warnings: list[str] = field(default_factory=list)
+    problem: Any = field(default=None, repr=False, compare=False)
 
     @property
     def reduced_chi2(self) -> float:
@@ -114,15 +143,22 @@ class FitResult:
         n, k = J.shape
         dof = n - k
         chi2 = float(r @ r)
-        _, s, vt = np.linalg.svd(J, full_matrices=False)
+        # full V: with n < k the k - n directions J does not see have singular value 0
+        _, s, vt = np.linalg.svd(J, full_matrices=True)
+        s = np.concatenate([s, np.zeros(k - s.size)])
         smax = s[0] if s.size and s[0] > 0 else 1.0
         good = s > DEGENERATE_RATIO * smax
         inv = np.where(good, 1.0 / np.where(good, s, 1.0) ** 2, 0.0)
         cov = (vt.T * inv) @ vt
         cov = 0.5 * (cov + cov.T)
         scaled = (not weighted) if scaled is None else scaled
+        notes = list(kwargs.pop("warnings", []))
         if scaled and dof > 0:
             cov = cov * (chi2 / dof)
+        elif scaled and dof == 0:
+            cov = np.full_like(cov, np.nan)
+            notes.append("dof = 0: the scatter cannot be estimated, so the errors are "
+                         "unknown (nan); give standard errors or more data")
         err = np.sqrt(np.clip(np.diag(cov), 0.0, None))
         degenerate = []
         for i in np.flatnonzero(~good):
@@ -131,16 +167,59 @@ class FitResult:
                                "direction": dict(zip(names, direction.round(6).tolist(),
                                                      strict=True))})
             err = np.where(np.abs(direction) > 1e-3, np.inf, err)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            corr = cov / np.outer(err, err)
-        corr = np.where(np.isfinite(corr), corr, np.nan)
-        np.fill_diagonal(corr, 1.0)
+        if dof < 0:
+            err = np.full(k, np.inf)
+            cov = np.where(np.eye(k, dtype=bool), np.inf, np.nan)
+            notes.insert(0, f"{n} fitted value(s) for {k} varied parameters (dof = {dof}): "
+                            f"the data cannot determine the parameters; every error is "
+                            f"infinite")
+        corr = _correlation(cov, err)
         correlated = [(names[i], names[j], float(corr[i, j]))
                       for i in range(k) for j in range(i + 1, k)
                       if np.isfinite(corr[i, j]) and abs(corr[i, j]) > CORRELATED]
         return cls(list(names), np.asarray(values, float), err, cov, corr, chi2, dof, n,
                    split(r), s, degenerate, correlated, weighted=weighted,
-                   covariance_scaled=bool(scaled), **kwargs)
+                   covariance_scaled=bool(scaled), warnings=notes, **kwargs)
+
+    def plot(self, dataset: int | str = 0):
+        """The figure ``rheoframe fit`` writes for one data set: per observed column, the
+        data with their errors and the fitted curve (top), the residuals (bottom); axes
+        labelled with their units.
+
+        Parameters
+        ----------
+        dataset : int or str
+            Index of the data set in the fit, or its label.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            Not registered with pyplot; ``fig.savefig(path, dpi=300)`` writes it as
+            ``rheoframe fit`` does.
+
+        Raises
+        ------
+        ValueError
+            If the result holds no problem (it was not made by :func:`~rheoframe.fit.fit`)
+            or no data set has that index or label.
+        """
+        from .output import fit_figure
+
+        if self.problem is None:
+            raise ValueError("this FitResult holds no FitProblem (it was not made by "
+                             "rheoframe.fit.fit): use rheoframe.fit.output.fit_figure("
+                             "problem, result, index)")
+        labels = [d.label for d in self.problem.datasets]
+        if isinstance(dataset, str):
+            if dataset not in labels:
+                raise ValueError(f"no data set labelled {dataset!r}; labels: {labels}")
+            index = labels.index(dataset)
+        elif isinstance(dataset, int | np.integer) and -len(labels) <= dataset < len(labels):
+            index = int(dataset) % len(labels)
+        else:
+            raise ValueError(f"dataset = {dataset!r} must be a label or an index "
+                             f"0 <= dataset < {len(labels)}")
+        return fit_figure(self.problem, self, index)
 
     # --- output ------------------------------------------------------------------------
 
@@ -157,9 +236,10 @@ class FitResult:
             {"parameters": {name: {"value": v, "error": e}}, "correlation": {a: {b: r}},
              "reduced_chi2": x, "dof": n, "n_points": m}
 
-        (non-finite numbers as ``null``).
+        (non-finite numbers as ``null``), and when the solver did not converge also
+        ``"success": false, "message": <the solver's reason>``.
         """
-        return {
+        out: dict[str, Any] = {
             "parameters": {n: {"value": float(v), "error": _number(e)}
                            for n, v, e in zip(self.names, self.values, self.errors,
                                               strict=True)},
@@ -170,6 +250,9 @@ class FitResult:
             "dof": int(self.dof),
             "n_points": int(self.n_points),
         }
+        if not self.success:
+            out.update(success=False, message=self.message)
+        return out
 
     def details(self) -> dict:
         """Everything else, as plain JSON: flags, fixed parameters, solver status."""
@@ -191,6 +274,7 @@ class FitResult:
             "starts": self.starts,
             "failed_evaluations": self.failures,
             "wall_time_s": self.wall_time,
+            "warnings": self.warnings,
         }
 
     def save(self, path: str | Path) -> Path:
@@ -198,6 +282,18 @@ class FitResult:
         path = Path(path)
         path.write_text(json.dumps(self.to_dict(), indent=2) + "\n")
         return path
+
+    def _correlation_text(self, i: int, j: int) -> str:
+        """A correlation as printed: the number, or why it is undefined."""
+        c = self.correlation[i, j]
+        if np.isfinite(c):
+            return f"{c:+.4f}"
+        infinite = [self.names[m] for m in (i, j) if np.isinf(self.errors[m])]
+        if self.dof < 0:
+            return "undefined (fewer points than parameters)"
+        if infinite:
+            return f"undefined ({' and '.join(infinite)} in a degenerate direction)"
+        return "undefined (unknown errors)"
 
     def report(self) -> str:
         """A human-readable report (parameters, correlations, fit statistics, flags)."""
@@ -222,9 +318,16 @@ class FitResult:
             lines.append("[[Correlations]]")
             for i, a in enumerate(self.names):
                 for j in range(i + 1, len(self.names)):
-                    lines.append(f"    C({a}, {self.names[j]}) = {self.correlation[i, j]:+.4f}")
-        if self.degenerate or self.correlated or self.at_bounds or self.failures:
+                    lines.append(f"    C({a}, {self.names[j]}) = "
+                                 f"{self._correlation_text(i, j)}")
+        if (self.degenerate or self.correlated or self.at_bounds or self.failures
+                or self.warnings or not self.success):
             lines.append("[[Warnings]]")
+            if not self.success:
+                lines.append(f"    the fit did not converge ({self.message}): the values "
+                             f"are not an optimum and their errors are not meaningful")
+            for note in self.warnings:
+                lines.append(f"    {note}")
             for d in self.degenerate:
                 combo = " ".join(f"{v:+.3f}*{n}" for n, v in d["direction"].items()
                                  if abs(v) > 1e-3)
