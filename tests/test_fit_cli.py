@@ -7,6 +7,7 @@ import re
 
 import numpy as np
 import pandas as pd
+import pytest
 
 import rheoframe as rf
 from rheoframe.cli import main
@@ -120,3 +121,106 @@ def test_posterior_agrees_with_linearised_errors(tmp_path):
     a, b = (sample_posterior(problem, result, walkers=8, steps=10, seed=3) for _ in range(2))
     np.testing.assert_array_equal(a.samples, b.samples)      # seeded
     assert corner_plot(post, tmp_path / "corner.png").stat().st_size > 10_000
+
+
+def _maxwell_spec(tmp_path, rows=31, vary=("modulus", "relaxation_time"), extra="",
+                  data_extra="", errors=True, seed=0):
+    """A Maxwell startup CSV (2 % noise on G lam gd (1 - exp(-t / lam))) and its spec."""
+    rng = np.random.default_rng(seed)
+    x = np.linspace(0.1, 3.0, rows)
+    y = 2.0 * 0.5 * 3.0 * (1 - np.exp(-x / 0.5 / 3.0))
+    frame = pd.DataFrame({"strain": x, "shear_stress": y + 0.02 * rng.normal(size=rows)})
+    if errors:
+        frame["shear_stress_error"] = 0.02
+    frame.to_csv(tmp_path / "startup.csv", index=False)
+    spec = tmp_path / "spec.toml"
+    spec.write_text(f'model = "Maxwell"\nvary = {list(vary)!r}\n{extra}\n[[data]]\n'
+                    f'protocol = "Startup"\nsettings = {{ rate = 0.5 }}\nfile = "startup.csv"\n'
+                    f"{data_extra}\n".replace("'", '"'))
+    return spec
+
+
+def test_cli_refuses_fewer_points_than_parameters(tmp_path, capsys):
+    """2 data values, 3 varied parameters: refused before fitting, exit status 2, the
+    message naming the counts; nothing written."""
+    spec = _maxwell_spec(tmp_path, rows=2, vary=("modulus", "relaxation_time",
+                                                 "orientation_scale"))
+    out = tmp_path / "out"
+    assert main(["fit", str(spec), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert re.search(r"2 data value\(s\) for 3 varied parameters .*cannot determine them",
+                     err), err
+    assert not out.exists()
+
+
+def test_cli_unconverged_fit_exits_nonzero_and_flags_its_outputs(tmp_path, capsys):
+    """A fit stopped at max_nfev: exit status 2 with the solver's reason, and report.txt
+    and parameters.json say so (success: false, message), the specified keys unchanged."""
+    spec = _maxwell_spec(tmp_path, extra="[options]\nmax_nfev = 1\n")
+    out = tmp_path / "out"
+    assert main(["fit", str(spec), "--out", str(out), "--no-figures"]) == 2
+    err = capsys.readouterr().err
+    assert "rheoframe fit: error: the fit did not converge: The maximum number of function " \
+           "evaluations is exceeded." in err
+    result = json.loads((out / "parameters.json").read_text())
+    assert set(result) == {"parameters", "correlation", "reduced_chi2", "dof", "n_points",
+                           "success", "message"}
+    assert result["success"] is False and "maximum number" in result["message"]
+    report = (out / "report.txt").read_text()
+    assert "success       = False" in report and "the fit did not converge" in report
+    ok = _maxwell_spec(tmp_path)
+    assert main(["fit", str(ok), "--out", str(tmp_path / "ok"), "--no-figures"]) == 0
+    assert "success" not in json.loads((tmp_path / "ok" / "parameters.json").read_text())
+
+
+def test_cli_posterior_steps_follow_one_rule(tmp_path, capsys):
+    """--posterior STEPS takes what sample_posterior takes (an integer >= 10): 0, -5 and 9
+    are refused alike, before any fitting; no flag, no posterior."""
+    spec = _maxwell_spec(tmp_path)
+    for steps in ("0", "-5", "9", "ten"):
+        with pytest.raises(SystemExit) as stop:
+            main(["fit", str(spec), "--out", str(tmp_path / "o"), "--posterior", steps])
+        assert stop.value.code == 2
+        err = capsys.readouterr().err
+        assert f"STEPS must be an integer >= 10, got {steps!r}" in err, err
+        assert not (tmp_path / "o").exists()
+    assert main(["fit", str(spec), "--out", str(tmp_path / "o"), "--no-figures"]) == 0
+    assert not (tmp_path / "o" / "posterior.npz").exists()
+    from rheoframe.fit.bayes import MIN_STEPS, sample_posterior
+
+    assert MIN_STEPS == 10
+    with pytest.raises(ValueError, match="steps = 9 must be an integer >= 10"):
+        sample_posterior(None, None, steps=9)
+
+
+def test_cli_fits_a_creep_file(tmp_path):
+    """A creep CSV of time and strain (the issue's file) fits like any other protocol."""
+    creep = rf.protocols.Creep(stress=0.5, duration=10.0, n=12, decades=3.0)
+    c = result_columns(creep.run(rf.models.Maxwell(modulus=2.0, relaxation_time=3.0)))
+    rng = np.random.default_rng(1)
+    pd.DataFrame({"time": c["time"], "strain": c["strain"] + 0.002 * rng.normal(size=12),
+                  "strain_error": 0.002}).to_csv(tmp_path / "creep.csv", index=False)
+    spec = tmp_path / "spec.toml"
+    spec.write_text('model = "Maxwell"\nvary = ["modulus", "relaxation_time"]\n'
+                    "[initial]\nmodulus = 1.0\n[[data]]\nprotocol = \"Creep\"\n"
+                    'settings = { stress = 0.5 }\nfile = "creep.csv"\n')
+    assert main(["fit", str(spec), "--out", str(tmp_path / "out"), "--no-figures"]) == 0
+    result = json.loads((tmp_path / "out" / "parameters.json").read_text())
+    for name, true in (("modulus", 2.0), ("relaxation_time", 3.0)):
+        p = result["parameters"][name]
+        assert abs(p["value"] - true) < 3 * p["error"] and p["error"] < 0.05 * true
+
+
+def test_cli_relative_error_and_scale_covariance(tmp_path):
+    """[[data]] relative_error weights a file without error columns; [options]
+    scale_covariance scales the errors by the reduced chi2; bad values are refused."""
+    spec = _maxwell_spec(tmp_path, errors=False, data_extra="relative_error = 0.02",
+                         extra="[options]\nscale_covariance = true\n")
+    assert main(["fit", str(spec), "--out", str(tmp_path / "out"), "--no-figures"]) == 0
+    residuals = pd.read_csv(tmp_path / "out" / "startup_residuals.csv")
+    np.testing.assert_allclose(residuals.shear_stress_error, 0.02 * residuals.shear_stress,
+                               rtol=1e-9)
+    details = json.loads((tmp_path / "out" / "fit_details.json").read_text())
+    assert details["errors_from"] == "data, scaled by reduced chi2"
+    bad = _maxwell_spec(tmp_path, errors=False, extra="[options]\nscale_covariance = 1\n")
+    assert main(["fit", str(bad), "--out", str(tmp_path / "o2")]) == 2

@@ -15,7 +15,10 @@ import numpy as np
 from .problem import FitProblem
 from .report import FitResult
 
-__all__ = ["Posterior", "sample_posterior", "corner_plot"]
+__all__ = ["Posterior", "sample_posterior", "corner_plot", "MIN_STEPS"]
+
+#: Fewest steps per walker a posterior run takes (``rheoframe fit --posterior`` too).
+MIN_STEPS = 10
 
 
 @dataclass
@@ -69,7 +72,7 @@ def sample_posterior(problem: FitProblem, result: FitResult, *, walkers: int | N
     walkers : int, optional
         Number of walkers (default ``max(4 k, 16)``, even).
     steps : int
-        Steps per walker (``>= 10``).
+        Steps per walker (``>= MIN_STEPS``, 10).
     burn : int, optional
         Steps discarded (default ``steps // 4``).
     thin : int
@@ -82,8 +85,8 @@ def sample_posterior(problem: FitProblem, result: FitResult, *, walkers: int | N
     except ImportError:   # pragma: no cover - the extra is installed in CI
         raise ImportError("posterior sampling needs the 'bayes' extra: "
                           "pip install 'rheoframe[bayes]'") from None
-    if int(steps) != steps or steps < 10:
-        raise ValueError(f"steps = {steps!r} must be an integer >= 10")
+    if int(steps) != steps or steps < MIN_STEPS:
+        raise ValueError(f"steps = {steps!r} must be an integer >= {MIN_STEPS}")
     k = len(result.names)
     walkers = int(walkers or max(4 * k, 16))
     walkers += walkers % 2

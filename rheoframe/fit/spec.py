@@ -16,6 +16,7 @@
     seed = 0
     jacobian = "central"                   # or "forward", "2-point"
     rtol = 1e-10                           # integrator tolerance inside the fit
+    scale_covariance = true                # scale the errors by the reduced chi2
 
     [[data]]
     protocol = "Startup"
@@ -26,6 +27,7 @@
     # x = "strain"                         # optional: the x column
     # sheet = "Sheet1"                     # optional: Excel sheet
     # label = "p0=3.60"                    # optional: name in figures and output files
+    # relative_error = 0.02                # optional, no _error columns: error = 2 % |value|
 
     [[data]]                               # or straight from a sweep store, seed-averaged:
     store = "vertex_store"
@@ -47,8 +49,8 @@ __all__ = ["load_spec", "problem_from_spec"]
 
 _TOP = {"model", "vary", "initial", "bounds", "fixed", "options", "data"}
 _DATA = {"protocol", "settings", "fixed", "file", "columns", "x", "sheet", "label", "store",
-         "select", "error_floor"}
-_OPTIONS = {"starts", "seed", "jacobian", "rtol", "max_nfev"}
+         "select", "error_floor", "relative_error"}
+_OPTIONS = {"starts", "seed", "jacobian", "rtol", "max_nfev", "scale_covariance"}
 
 
 def load_spec(path: str | Path) -> dict:
@@ -79,10 +81,17 @@ def load_spec(path: str | Path) -> dict:
             raise ValueError(f"{path}: data[{i}] needs exactly one of 'file' or 'store'")
         if "file" in d and "protocol" not in d:
             raise ValueError(f"{path}: data[{i}] needs 'protocol'")
-    bad = set(spec.get("options", {})) - _OPTIONS
+        if "store" in d and "relative_error" in d:
+            raise ValueError(f"{path}: data[{i}]: relative_error is for files; a store's "
+                             f"errors come from the seeds (error_floor bounds them)")
+    options = spec.get("options", {})
+    bad = set(options) - _OPTIONS
     if bad:
         raise ValueError(f"{path}: [options] has unknown key(s) {sorted(bad)}; allowed: "
                          f"{sorted(_OPTIONS)}")
+    if not isinstance(options.get("scale_covariance", False), bool):
+        raise ValueError(f"{path}: [options] scale_covariance must be true or false, got "
+                         f"{options['scale_covariance']!r}")
     return spec
 
 
@@ -97,7 +106,8 @@ def problem_from_spec(path: str | Path) -> tuple[FitProblem, dict]:
             datasets.append(load_dataset(
                 base / d["file"], d["protocol"], sheet=d.get("sheet"),
                 settings=d.get("settings"), fixed=d.get("fixed"), columns=d.get("columns"),
-                x=d.get("x"), label=d.get("label", Path(d["file"]).stem)))
+                x=d.get("x"), label=d.get("label", Path(d["file"]).stem),
+                relative_error=d.get("relative_error")))
         else:
             found = from_store(base / d["store"], d.get("columns", ["shear_stress"]),
                                select=d.get("select"), protocol=d.get("protocol"),
