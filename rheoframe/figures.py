@@ -15,14 +15,18 @@ solid (``p0 = 3.70``) and a liquid (``p0 = 4.00``).
 
 Units are the paper's: stress in units of the modulus scale ``C`` and time in units of the
 microscopic time ``tau0`` (both 1 in its fit); strains, ``p``, ``p0`` and ``sigma`` are
-dimensionless.  Every curve of one ``p0`` has that ``p0``'s colour (:func:`p0_colour`), the
-paper's colour coding.
+dimensionless.  Every curve of one ``p0`` has that ``p0``'s colour (:func:`p0_colour`, from
+:mod:`rheoframe.palette`: the paper's colour coding, and ``rheoframe paper``'s).  Where
+curves coincide (the orientation of Figs. 2 and 3 does not depend on ``p0``) they are
+dashed in each colour in turn and the legend says so (:func:`coinciding`).
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -31,11 +35,12 @@ import numpy as np
 
 from .flow import Flow
 from .models import TissueModel
+from .palette import PAPER_COLOURS, p0_colour
 from .protocols import FlowCurve, Startup
 from .solvers import Rosenbrock
 
 __all__ = ["Panel", "figure_data", "protocol_data", "layouts", "plot_panel", "plot_stack",
-           "write_figures", "p0_colour", "LAYOUTS",
+           "write_figures", "p0_colour", "coinciding", "mark_coinciding", "LAYOUTS", "COINCIDE_TOL",
            "add_subparser", "main", "GAMMA_C_LEVEL", "FORMATS", "DEFAULT_DPI", "PAPER_COLOURS"]
 
 GAMMA_C_LEVEL = 1e-5
@@ -52,42 +57,14 @@ DEFAULT_DPI = 300
 PANEL_SIZE = (4.6, 2.9)
 #: Print size of a three-panel figure (one column of the paper), inches.
 STACK_SIZE = (4.6, 6.6)
-
-#: The paper's colour coding, one colour per ``p0 = 3.50, 3.55, ...`` (Fig. 2 caption:
-#: "black, red, green ... orange curves downwards; curve for p0* = 3.85 in purple"; the
-#: order is xmgrace's default palette).  Grace's pure yellow, light grey and light green are
-#: darkened to stay legible on white; 4.05 and 4.10 (Fig. 1a) continue the palette.
-PAPER_COLOURS = ("#000000", "#e41a1c", "#1a9e1a", "#1f3fd6", "#9c8600", "#a0522d", "#7f7f7f",
-                 "#8b00c9", "#00a8b5", "#e600e6", "#ff8c00", "#4b0082", "#800040")
-_P0_FIRST, _P0_STEP = 3.50, 0.05
-
-
-def p0_colour(p0: float) -> str:
-    """Return the paper's colour for the curves of one target shape index.
-
-    Parameters
-    ----------
-    p0 : float
-        Target shape index, dimensionless: one of ``3.50, 3.55, ..., 4.10``.
-
-    Returns
-    -------
-    str
-        Hex colour (Fig. 2 of the paper: 3.50 black, 3.55 red, 3.60 green, ...,
-        3.85 = p0* purple, ..., 4.00 orange).
-
-    Raises
-    ------
-    ValueError
-        If ``p0`` is not on that grid.
-    """
-    k = (float(p0) - _P0_FIRST) / _P0_STEP
-    index = int(round(k)) if np.isfinite(k) else -1
-    if abs(k - index) > 1e-6 or not 0 <= index < len(PAPER_COLOURS):
-        raise ValueError(f"p0 = {p0!r} has no paper colour: p0 must be one of 3.50, 3.55, "
-                         f"..., {_P0_FIRST + _P0_STEP * (len(PAPER_COLOURS) - 1):.2f}")
-    return PAPER_COLOURS[index]
-
+#: Line width of the curves, points.
+LINE_WIDTH = 1.1
+#: Curves closer than this fraction of a panel's data range (of its logarithm on a log
+#: axis) are drawn as coinciding (:func:`coinciding`): well under the 1.1 pt line width
+#: on a panel of ~120 pt.
+COINCIDE_TOL = 0.004
+#: Dash length where curves coincide, points: each curve's colour in turn.
+COINCIDE_DASH = 2.5
 
 # axis labels (mathtext), each with its units
 STRAIN = r"strain $\gamma = \dot\gamma t$ (dimensionless)"
@@ -149,7 +126,12 @@ def _curves(x_name: str, x, p0s, ys) -> dict:
             "legend_title": "$p_0$"}
 
 
-def figure_data(n: int = 2001, solver=None, strain: float = 10.0) -> list[Panel]:
+def _quiet(message: str) -> None:
+    """The default ``progress``: say nothing."""
+
+
+def figure_data(n: int = 2001, solver=None, strain: float = 10.0, *,
+                progress: Callable[[str], None] = _quiet) -> list[Panel]:
     """Compute every panel of the paper's continuum figures (no plotting).
 
     Parameters
@@ -161,6 +143,8 @@ def figure_data(n: int = 2001, solver=None, strain: float = 10.0) -> list[Panel]
         ``rtol = 1e-7``, and at ``GAMMA_C_RTOL`` for the threshold strain ``gamma_c``).
     strain : float
         Final strain of the startup curves, dimensionless.
+    progress : callable, optional
+        ``progress(message)`` is called as each group of runs starts (default: nothing).
 
     Returns
     -------
@@ -175,11 +159,14 @@ def figure_data(n: int = 2001, solver=None, strain: float = 10.0) -> list[Panel]
     event_opts = {"solver": Rosenbrock(rtol=GAMMA_C_RTOL)} if solver is None else opts
     panels = []
     # Fig. 1: slow shear
+    progress(f"Fig. 1a: shear startup at rate 1e-6, {len(FIG1_P0)} values of p0")
     runs = [Startup(1e-6, strain, n).run(TissueModel(p0=p0), **opts) for p0 in FIG1_P0]
     panels.append(Panel("fig1a_stress_strain", r"Fig. 1a: $\dot\gamma = 10^{-6}$",
                         xlabel=STRAIN, ylabel=STRESS,
                         **_curves("strain", runs[0].strain, FIG1_P0,
                                   [r.shear_stress for r in runs])))
+    progress(f"Fig. 1b, c: modulus, threshold strain and steady stress, {len(FIG1B_P0)} "
+             "values of p0")
     g0, gc = [], []
     for p0 in FIG1B_P0:
         m = TissueModel(p0=p0)
@@ -200,6 +187,7 @@ def figure_data(n: int = 2001, solver=None, strain: float = 10.0) -> list[Panel]
                         r"steady shear stress $\Sigma$ (units of $C$)",
                         labels={"steady_stress": r"$\Sigma(\gamma \to \infty)$"}))
     # Fig. 2, right: startup at gd = 1e-3
+    progress(f"Fig. 2: shear startup at rate 1e-3, {len(FIG2_P0)} values of p0")
     runs = [Startup(1e-3, strain, n).run(TissueModel(p0=p0), **opts) for p0 in FIG2_P0]
     for key, label, get in (("stress", STRESS, lambda r: r.shear_stress),
                             ("orientation", ORIENTATION, lambda r: r["orientation"][:, 0, 1]),
@@ -209,6 +197,7 @@ def figure_data(n: int = 2001, solver=None, strain: float = 10.0) -> list[Panel]
                             **_curves("strain", runs[0].strain, FIG2_P0,
                                       [get(r) for r in runs])))
     # Fig. 3, right: flow curves
+    progress(f"Fig. 3: flow curves, {len(RATES)} rates, {len(FIG2_P0)} values of p0")
     curves = [FlowCurve(RATES).run(TissueModel(p0=p0)) for p0 in FIG2_P0]
     for key, label, get in (("stress", STRESS, lambda f: f.shear_stress),
                             ("orientation", ORIENTATION, lambda f: f["orientation"][:, 0, 1]),
@@ -219,8 +208,13 @@ def figure_data(n: int = 2001, solver=None, strain: float = 10.0) -> list[Panel]
     return panels
 
 
-def protocol_data() -> list[Panel]:
+def protocol_data(*, progress: Callable[[str], None] = _quiet) -> list[Panel]:
     """Compute the panels of the protocols the paper does not study, on the tissue model.
+
+    Parameters
+    ----------
+    progress : callable, optional
+        ``progress(message)`` is called as each protocol starts (default: nothing).
 
     Returns
     -------
@@ -241,6 +235,7 @@ def protocol_data() -> list[Panel]:
 
     panels = []
     # creep below and above the yield stress: colour = p0, line style = S0
+    progress("creep at 0.5, 1.1 and 2 times the yield stress")
     dashes = {0.5: ":", 1.1: "--", 2.0: "-"}
     cols: dict[str, Any] = {}
     p0s: dict[str, float] = {}
@@ -260,6 +255,7 @@ def protocol_data() -> list[Panel]:
                         logy=True, style=styles, p0=p0s, labels=labels,
                         legend_title=r"$p_0$, $\Sigma_0/\Sigma_Y$"))
     # planar extension: steady eta_P, Trouton ratio (critical rate e_c = (beta - 1)/tau0 = 1)
+    progress("planar extension: steady states and startup")
     rates = np.geomspace(1e-6, 0.99, 71)
     ext = [ExtensionalFlowCurve(rates).run(TissueModel(p0=p0)) for p0 in PROTOCOL_P0]
     shear = [FlowCurve(2 * rates).run(TissueModel(p0=p0)) for p0 in PROTOCOL_P0]  # same |D|
@@ -281,6 +277,7 @@ def protocol_data() -> list[Panel]:
                         **_curves("strain", runs[0].strain, PROTOCOL_P0,
                                   [r.normal_stress_difference for r in runs])))
     # step strain: G(t, g0) for small and large steps; colour = p0, line style = g0
+    progress("step strain")
     amplitudes = {0.01: ":", 0.1: "--", 1.0: "-"}
     steps = {(p0, g0): StepStrain(g0, 20.0, n=121) for p0 in PROTOCOL_P0 for g0 in amplitudes}
     G = {f"p0={p0:.2f} g0={g0:g}": s.relaxation_modulus(s.run(TissueModel(p0=p0)))[1:]
@@ -298,6 +295,7 @@ def protocol_data() -> list[Panel]:
                                 for n, (p0, g0) in zip(names, keys, strict=True)},
                         legend_title=r"$p_0$, $\gamma_0$"))
     # cessation after steady shear
+    progress("cessation of steady shear")
     stop = Cessation(0.1, None, 500.0, n=121)
     runs = [stop.run(TissueModel(p0=p0)) for p0 in PROTOCOL_P0]
     since = r"time since the stop $t - t_s$ (units of $\tau_0$)"
@@ -308,6 +306,7 @@ def protocol_data() -> list[Panel]:
                             xlabel=since, ylabel=label, logx=True,
                             **_curves("time", stop.times()[1:], PROTOCOL_P0,
                                       [get(r) for r in runs])))
+    progress("oscillatory shear: a large-amplitude cycle and an amplitude sweep")
     models = [TissueModel(p0=p0) for p0 in PROTOCOL_P0]
     loops = [Oscillatory(1.0, 1.0).run(m).response for m in models]
     panels.append(Panel("oscillatory_lissajous",
@@ -391,17 +390,150 @@ def _log_axis(axis, values: list) -> None:
                              else FuncFormatter(_decade))
 
 
-def _draw(ax, panel: Panel) -> list:
-    """Draw one panel's curves on ``ax``; return the line handles."""
+def coinciding(ys, log: bool = False, tol: float = COINCIDE_TOL) -> list[tuple]:
+    """Where curves coincide on a figure: groups of curves and the samples they share.
+
+    At each sample the curves are sorted and grouped from the lowest up: a curve joins the
+    group of the lowest curve not more than ``tol`` times the data range below it (no
+    chaining: a group spans at most ``tol``).  Each group of two or more curves is reported
+    once per unbroken stretch of samples where it is a group.
+
+    Parameters
+    ----------
+    ys : sequence of ndarray
+        The curves, each of shape ``(n,)``, on one x grid.
+    log : bool
+        Compare ``log10`` of the values (a logarithmic axis); values <= 0 never coincide.
+    tol : float
+        Largest distance of coinciding curves, as a fraction of the range of all the values.
+
+    Returns
+    -------
+    list of tuple
+        ``(members, start, stop)``: indices into ``ys`` (two or more, ascending) that
+        coincide at samples ``start, ..., stop - 1``; sorted by ``start``.
+    """
+    y = np.array([np.asarray(v, dtype=float) for v in ys])
+    if y.ndim != 2 or y.shape[0] < 2:
+        return []
+    if log:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            y = np.where(y > 0, np.log10(np.where(y > 0, y, 1.0)), np.nan)
+    values = y[np.isfinite(y)]
+    if values.size == 0:
+        return []
+    width = tol * max(float(np.ptp(values)), 1e-300)
+    order = np.argsort(np.where(np.isfinite(y), y, np.inf), axis=0, kind="stable")
+    ranked = np.take_along_axis(y, order, axis=0)
+    labels = np.zeros(y.shape, dtype=int)        # group number, in sorted order
+    leader = ranked[0].copy()
+    for k in range(1, y.shape[0]):
+        new = ~(ranked[k] - leader <= width)     # NaN: a group of its own
+        labels[k] = labels[k - 1] + new
+        leader = np.where(new, ranked[k], leader)
+    group = np.empty(y.shape, dtype=int)       # group number of each curve
+    np.put_along_axis(group, order, labels, axis=0)
+    finite = np.isfinite(y)
+    same = (group[:, None, :] == group[None, :, :]) & finite[:, None, :] & finite[None, :, :]
+    index = np.arange(y.shape[0])
+    bits = (same * (1 << index)[None, :, None]).sum(axis=1)  # curve -> its group, as bits
+    groups = {}
+    for value in np.unique(bits):
+        members = tuple(int(i) for i in np.flatnonzero((int(value) >> index) & 1))
+        if len(members) > 1:
+            groups[members] = np.any(bits == value, axis=0)
+    runs = []
+    for members, mask in groups.items():
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(int), [0]])))
+        runs += [(members, int(a), int(b)) for a, b in zip(edges[::2], edges[1::2],
+                                                           strict=True)]
+    return sorted(runs, key=lambda run: (run[1], run[0]))
+
+
+def _dashes_in_turn(rank: int, count: int, dash: float, lw: float) -> tuple:
+    """Line style of member ``rank`` of ``count`` coinciding curves: dashes of ``dash``
+    points, one curve after the other, so that each colour shows once per period.
+    """
+    on = dash / lw                                 # matplotlib scales dashes by the width
+    return ((count - rank) % count * on, (on, (count - 1) * on))
+
+
+def mark_coinciding(ax, x, ys, colours, log: bool = False, lw: float = LINE_WIDTH):
+    """Overlay the stretches where curves coincide with dashes of each curve's colour in
+    turn, so that every colour shows there.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Axes the curves are drawn on.
+    x : ndarray
+        Shared x values, shape ``(n,)``.
+    ys : sequence of ndarray
+        The curves, each of shape ``(n,)``.
+    colours : sequence of str
+        Colour of each curve.
+    log : bool
+        The y axis is logarithmic (see :func:`coinciding`).
+    lw : float
+        Line width of the curves, points.
+
+    Returns
+    -------
+    tuple or None
+        The legend entry that says so, ``(handles, label)`` (a tuple of lines, drawn on top
+        of one another in a legend, and ``"all N coincide"`` or ``"coinciding"``), or None
+        where no curves coincide.
+    """
+    from matplotlib.lines import Line2D
+
+    runs = coinciding(ys, log=log)
+    for members, start, stop in runs:
+        part = slice(start, min(stop + 1, len(x)))     # on to the next sample: no gaps
+        if part.stop - part.start < 2:
+            continue
+        for rank, i in enumerate(members):
+            ax.plot(x[part], ys[i][part], color=colours[i], lw=lw, zorder=2.1,
+                    linestyle=_dashes_in_turn(rank, len(members), COINCIDE_DASH, lw),
+                    dash_capstyle="butt", label="_coinciding")
+    if not runs:
+        return None
+    everywhere = any(len(m) == len(ys) and a == 0 and b == len(x) for m, a, b in runs)
+    widest = max(runs, key=lambda run: len(run[0]))[0]
+    proxies = tuple(Line2D([], [], color=colours[i], lw=lw,
+                           linestyle=_dashes_in_turn(r, len(widest), 1.2, lw))
+                    for r, i in enumerate(widest))
+    label = f"all {len(ys)} coincide" if everywhere else "coinciding"
+    return proxies, label
+
+
+def _draw(ax, panel: Panel) -> tuple[list, list]:
+    """Draw one panel's curves on ``ax``.
+
+    Returns the legend entries, ``(handles, labels)``: one line per curve, and, where
+    curves coincide (:func:`coinciding`; curves of a ``p0`` colour in a panel whose line
+    styles say nothing else), one more that says so.
+    """
     x_name, *names = panel.columns
     x = panel.columns[x_name]
-    handles = []
+    handles, labels = [], []
+    lw = LINE_WIDTH
+    plain = []                                     # curves that may be drawn coinciding
     for i, name in enumerate(names):
         p0 = panel.p0.get(name)
         colour = p0_colour(p0) if p0 is not None else ("C0", "C3", "C2")[i % 3]
-        (line,) = ax.plot(x, panel.columns[name], (panel.style or {}).get(name, "-"),
-                          color=colour, lw=1.1, label=panel.labels.get(name, name))
+        style = (panel.style or {}).get(name, "-")
+        (line,) = ax.plot(x, panel.columns[name], style, color=colour, lw=lw,
+                          label=panel.labels.get(name, name))
         handles.append(line)
+        labels.append(line.get_label())
+        if p0 is not None and not panel.style:
+            plain.append((panel.columns[name], colour))
+    if len(plain) > 1:
+        note = mark_coinciding(ax, x, [y for y, _ in plain], [c for _, c in plain],
+                                panel.logy, lw)
+        if note is not None:
+            handles.append(note[0])
+            labels.append(note[1])
     if panel.logx:
         ax.set_xscale("log")
         _log_axis(ax.xaxis, [x])
@@ -409,19 +541,21 @@ def _draw(ax, panel: Panel) -> list:
         ax.set_yscale("log")
         _log_axis(ax.yaxis, [panel.columns[name] for name in names])
     ax.set_ylabel(panel.ylabel)
-    return handles
+    return handles, labels
 
 
-def _legend(ax, handles: list, title: str) -> None:
+def _legend(ax, handles: list, labels: list, title: str) -> None:
     """One legend to the right of ``ax``, outside the axes (never over the data).
 
     Entries are plain text under a mathtext title (``$p_0$``): mathtext entries would each
-    be parsed afresh for every panel.
+    be parsed afresh for every panel.  A tuple handle (the coinciding curves) draws its
+    lines on top of one another.
     """
-    if len(handles) > 1:
-        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0),
-                  borderaxespad=0.0, frameon=False, fontsize=6.5, title_fontsize=7,
-                  handlelength=2.2, title=title or None, alignment="left")
+    if len(handles) > 1 or (handles and isinstance(handles[0], tuple)):
+        ax.legend(handles=handles, labels=labels, loc="upper left",
+                  bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, frameon=False,
+                  fontsize=6.5, title_fontsize=7, handlelength=2.2, title=title or None,
+                  alignment="left")
 
 
 def _rc() -> dict:
@@ -452,10 +586,10 @@ def plot_panel(panel: Panel):
         fig = Figure(figsize=PANEL_SIZE)
         ax = fig.subplots()
         fig.subplots_adjust(left=0.13, right=0.68, bottom=0.15, top=0.91)
-        handles = _draw(ax, panel)
+        handles, labels = _draw(ax, panel)
         ax.set_xlabel(panel.xlabel)
         ax.set_title(panel.title)
-        _legend(ax, handles, panel.legend_title)
+        _legend(ax, handles, labels, panel.legend_title)
     return fig
 
 
@@ -487,14 +621,16 @@ def plot_stack(stem: str, panels: list[Panel]):
         fig.subplots_adjust(left=0.15, right=0.70, bottom=0.07, top=0.94,
                             hspace=0.14 if sharex else 0.42)
         for letter, ax, panel in zip("abc", axes, panels, strict=True):
-            handles = _draw(ax, panel)
+            handles, labels = _draw(ax, panel)
             if "\n" not in panel.ylabel:                       # two lines when stacked
                 ax.set_ylabel(panel.ylabel.replace(" (", "\n(", 1))
             ax.set_title(f"({letter})", loc="left", fontweight="bold")
             if not sharex or ax is axes[-1]:
                 ax.set_xlabel(panel.xlabel)
             if not sharex or ax is axes[0]:          # shared curves: one legend, at the top
-                _legend(ax, handles, panel.legend_title)
+                _legend(ax, handles, labels, panel.legend_title)
+            elif isinstance(handles[-1], tuple):      # below it, only where curves coincide
+                _legend(ax, handles[-1:], labels[-1:], "")
         fig.align_ylabels(axes)
         fig.suptitle(title, x=0.13, y=0.985, ha="left", fontsize=8)
     return fig
@@ -518,7 +654,8 @@ def _check_output(fmt: str, dpi: int) -> None:
 
 
 def write_figures(out: str | Path, n: int = 2001, fmt: str = "png",
-                  dpi: int = DEFAULT_DPI) -> list[Path]:
+                  dpi: int = DEFAULT_DPI, *,
+                  progress: Callable[[str], None] = _quiet) -> list[Path]:
     """Compute every panel, then write its data and its figure under ``out``.
 
     Parameters
@@ -532,6 +669,9 @@ def write_figures(out: str | Path, n: int = 2001, fmt: str = "png",
     dpi : int
         Resolution of raster output, dots per inch at print size (panels are 4.6 in wide,
         so the default 300 gives 1380 px); 50 to 2400.
+    progress : callable, optional
+        ``progress(message)`` is called as each group of runs, and the plotting, starts
+        (default: nothing).
 
     Returns
     -------
@@ -543,8 +683,12 @@ def write_figures(out: str | Path, n: int = 2001, fmt: str = "png",
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     written = []
-    paper = figure_data(n=n)
-    for panel in paper + protocol_data():
+    paper = figure_data(n=n, progress=progress)
+    panels = paper + protocol_data(progress=progress)
+    stacks = layouts(paper)
+    progress(f"plotting {len(panels)} panels and {len(stacks)} three-panel figures "
+             f"({fmt.upper()}, {dpi} dpi)")
+    for panel in panels:
         cols = panel.columns
         csv = out / f"{panel.name}.csv"
         np.savetxt(csv, np.column_stack(list(cols.values())), delimiter=",",
@@ -552,15 +696,28 @@ def write_figures(out: str | Path, n: int = 2001, fmt: str = "png",
         image = out / f"{panel.name}.{fmt}"
         _save(plot_panel(panel), image, fmt, dpi)
         written += [csv, image]
-    for stem, panels in layouts(paper).items():
+    for stem, stack in stacks.items():
         image = out / f"{stem}.{fmt}"
-        _save(plot_stack(stem, panels), image, fmt, dpi)
+        _save(plot_stack(stem, stack), image, fmt, dpi)
         written.append(image)
     return written
 
 
+def _cold_start_note() -> str | None:
+    """What a first run does, where the code cache holds no tissue-model code yet."""
+    from . import cache
+
+    directory = cache.cache_dir()
+    if any(e.stem.startswith("rf_tissuemodel") for e in cache.entries(directory)):
+        return None
+    return (f"no compiled tissue-model code in {directory} yet: this first run derives the "
+            "model's equations with sympy and compiles them with numba as each new flow "
+            "comes up (about two minutes on 2 cores); later runs reuse them")
+
+
 def main(out: str | Path, n: int = 2001, fmt: str = "png", dpi: int = DEFAULT_DPI) -> None:
-    """Console entry: write the figures and say where and how long.
+    """Console entry: write the figures, saying on stderr what it is doing, and where and
+    how long on stdout.
 
     Parameters
     ----------
@@ -574,7 +731,16 @@ def main(out: str | Path, n: int = 2001, fmt: str = "png", dpi: int = DEFAULT_DP
         Resolution of raster output, dots per inch.
     """
     start = time.perf_counter()
-    written = write_figures(out, n=n, fmt=fmt, dpi=dpi)
+
+    def say(message: str) -> None:
+        print(f"rheoframe figures [{time.perf_counter() - start:5.1f} s]: {message}",
+              file=sys.stderr, flush=True)
+
+    _check_output(fmt, dpi)
+    note = _cold_start_note()
+    if note is not None:
+        say(note)
+    written = write_figures(out, n=n, fmt=fmt, dpi=dpi, progress=say)
     csvs = sum(p.suffix == ".csv" for p in written)
     print(f"wrote {len(written)} files ({csvs} panels as CSV + {fmt.upper()}, "
           f"{len(written) - 2 * csvs} three-panel figures) to {Path(out).resolve()} "

@@ -9,7 +9,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import rgb_to_hsv, to_rgb
 
 import rheoframe as rf
-from rheoframe import figures
+from rheoframe import figures, palette
 from rheoframe.cli import main
 from rheoframe.figures import figure_data, protocol_data
 
@@ -77,8 +77,8 @@ def small_panels():
 
 @pytest.mark.parametrize("dpi", [72, 150])
 def test_dpi_sets_the_pixel_width_and_svg_is_vector(tmp_path, monkeypatch, dpi):
-    monkeypatch.setattr(figures, "figure_data", lambda n: small_panels())
-    monkeypatch.setattr(figures, "protocol_data", lambda: [])
+    monkeypatch.setattr(figures, "figure_data", lambda n, progress: small_panels())
+    monkeypatch.setattr(figures, "protocol_data", lambda progress: [])
     figures.write_figures(tmp_path, dpi=dpi)
     assert png_size(tmp_path / "a.png")[0] == round(figures.PANEL_SIZE[0] * dpi)
     figures.write_figures(tmp_path / "svg", fmt="svg")
@@ -114,9 +114,36 @@ def test_paper_colour_coding():
     colours = [figures.p0_colour(p0) for p0 in figures.FIG1_P0.tolist()
                + figures.FIG2_P0.tolist()]
     assert len(set(colours)) == len(set(figures.FIG1_P0) | set(figures.FIG2_P0))
-    for bad in (3.62, 3.45, 4.15, float("nan")):
+    assert [figures.p0_colour(p0) for p0 in palette.PAPER_P0] == list(palette.PAPER_COLOURS)
+    for bad in (float("nan"), float("inf")):
         with pytest.raises(ValueError, match="p0"):
             figures.p0_colour(bad)
+
+
+def distance(a, b):
+    return float(np.abs(np.subtract(to_rgb(a), to_rgb(b))).max())
+
+
+def test_one_continuous_colour_map_through_the_papers_colours():
+    """Off the paper's values every p0 still gets a colour of its own (3.62 is neither
+    3.60's green nor 3.65's blue), continuously: close p0, close colours."""
+    colour = figures.p0_colour
+    assert colour(3.62) not in (colour(3.60), colour(3.65))
+    assert distance(colour(3.62), colour(3.60)) > 0.1
+    fine = np.round(np.arange(3.30, 4.5001, 0.01), 2)
+    assert len({colour(p) for p in fine}) == fine.size               # every 0.01 its own
+    for p0 in (3.30, 3.50, 3.52, 3.60, 3.85, 4.00, 4.10, 4.40):      # continuous
+        assert distance(colour(p0), colour(p0 + 1e-4)) < 0.01
+        assert distance(colour(p0), colour(p0 - 1e-4)) < 0.01
+    assert colour(3.6 + 1e-12) == colour(3.60)                      # rounding error
+    assert colour(np.float64(3.55)) == colour(3.55) == palette.PAPER_COLOURS[1]
+
+
+def test_figures_and_paper_use_the_same_colours():
+    from rheoframe.fit import paper
+
+    for p0 in (*palette.PAPER_P0, 3.62, 3.47, 4.3):
+        assert paper.p0_colour(p0) == figures.p0_colour(p0) == palette.p0_colour(p0)
 
 
 def test_one_colour_per_p0_shared_by_storage_and_loss_moduli():
@@ -134,8 +161,13 @@ def overlaps(a, b):
     return a.x0 < b.x1 and b.x0 < a.x1 and a.y0 < b.y1 and b.y0 < a.y1
 
 
-def test_labels_are_mathtext_with_units_and_legends_are_off_the_data():
-    paper = figure_data(n=11)
+@pytest.fixture(scope="module")
+def paper_panels():
+    return figure_data(n=101)
+
+
+def test_labels_are_mathtext_with_units_and_legends_are_off_the_data(paper_panels):
+    paper = paper_panels
     panels = paper + protocol_data()
     stacks = [figures.plot_stack(stem, ps) for stem, ps in figures.layouts(paper).items()]
     assert len(stacks) == 3 and all(len(f.axes) == 3 for f in stacks)
@@ -150,6 +182,9 @@ def test_labels_are_mathtext_with_units_and_legends_are_off_the_data():
                 box = legend.get_window_extent(renderer)
                 for other in fig.axes:                   # off every axes of the figure
                     assert not overlaps(box, other.get_window_extent(renderer)), ax.get_title()
+                    if other is not ax and other.get_legend() is not None:   # and legends
+                        assert not overlaps(box, other.get_legend().get_window_extent(
+                            renderer)), ax.get_title()
     # every panel with several p0 curves has a legend
     assert all(figures.plot_panel(p).axes[0].get_legend() is not None for p in panels
                if len(p.columns) > 2)
@@ -166,5 +201,140 @@ def test_a_warm_figures_process_does_no_sympy_work(tmp_path):
     env = {"RHEOFRAME_CACHE_DIR": str(tmp_path / "cache"), "PATH": "/usr/bin:/bin",
            "MPLBACKEND": "Agg"}
     runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                           env=env, check=True).stdout.split()[-1] for _ in range(2)]
-    assert runs == ["True", "False"]
+                           env=env, check=True) for _ in range(2)]
+    assert [r.stdout.split()[-1] for r in runs] == ["True", "False"]
+    assert "sympy" in runs[0].stderr.splitlines()[0]        # the cold run says why it is slow
+    assert "sympy" not in runs[1].stderr and "Fig. 1a" in runs[1].stderr
+
+
+def shown_colours(fig, ax, colours, tol=0.12):
+    """How many pixels inside ``ax`` (not its legend) have each colour."""
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    pixels = np.asarray(canvas.buffer_rgba())[..., :3] / 255.0
+    box = ax.get_window_extent(canvas.get_renderer())
+    height = pixels.shape[0]
+    inside = pixels[int(height - box.y1) + 2:int(height - box.y0) - 2,
+                    int(box.x0) + 2:int(box.x1) - 2]
+    return {c: int(np.sum(np.abs(inside - to_rgb(c)).max(axis=-1) < tol)) for c in colours}
+
+
+def test_coinciding_finds_which_curves_overlap_and_where():
+    x = np.linspace(0.0, 1.0, 101)
+    base = np.sin(3 * x)
+    joins = np.where(x < 0.5, base + 0.5 * (0.5 - x), base)    # meets base at x = 0.5
+    far = base + 1.0
+    width = figures.COINCIDE_TOL * np.ptp([base, joins, far])
+    j = int(np.argmax(0.5 * (0.5 - x) <= width))                # first sample within reach
+    assert 0 < j < 50
+    assert figures.coinciding([base, base + 1e-12, joins, far]) == [
+        ((0, 1), 0, j), ((0, 1, 2), j, 101)]
+    assert figures.coinciding([base, far]) == []
+    # no chaining: 0.6 and 1.2 tolerances apart is one pair and a single curve
+    zero, one = np.zeros(5), np.ones(5)
+    step = figures.COINCIDE_TOL
+    assert figures.coinciding([zero, zero + 0.6 * step, zero + 1.2 * step, one]) == [
+        ((0, 1), 0, 5)]
+    # on a log axis, what matters is the ratio
+    small = np.full(5, 1e-3)
+    assert figures.coinciding([small, 2 * small, one]) == [((0, 1), 0, 5)]
+    assert figures.coinciding([small, 2 * small, one], log=True) == []
+    assert figures.coinciding([small, small * (1 + 1e-6), one], log=True) == [
+        ((0, 1), 0, 5)]
+
+
+def coinciding_panel(distinct: bool):
+    x = np.linspace(0.0, 10.0, 201)
+    y = 1 - np.exp(-x)
+    p0s = (3.50, 3.55, 3.60) + ((3.65,) if distinct else ())
+    ys = [y] * 3 + ([y + 0.5] if distinct else [])
+    return figures.Panel("same", "same", xlabel="x", ylabel="y",
+                         **figures._curves("x", x, p0s, ys))
+
+
+@pytest.mark.parametrize("distinct", [False, True])
+def test_coinciding_curves_show_every_colour_and_the_legend_says_so(distinct):
+    """Three identical curves: drawn plainly, only the last colour would show."""
+    panel = coinciding_panel(distinct)
+    fig = figures.plot_panel(panel)
+    ax = fig.axes[0]
+    colours = [figures.p0_colour(p) for p in (3.50, 3.55, 3.60)]
+    counts = shown_colours(fig, ax, colours)
+    assert min(counts.values()) > 0.3 * np.median(list(counts.values())), counts
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert labels[-1] == ("coinciding" if distinct else "all 3 coincide")
+    assert labels[:-1] == [f"{p:.2f}" for p in panel.p0.values()]
+
+
+def test_distinct_curves_are_drawn_plainly():
+    x = np.linspace(0.0, 1.0, 11)
+    panel = figures.Panel("apart", "apart", xlabel="x", ylabel="y",
+                          **figures._curves("x", x, (3.5, 3.6), [x, x + 1]))
+    ax = figures.plot_panel(panel).axes[0]
+    assert len(ax.get_lines()) == 2
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["3.50", "3.60"]
+
+
+def test_the_p0_independent_curves_of_figs_2_and_3_are_marked(paper_panels):
+    """Fig. 2(b) and 3(b, c): the orientation (and the steady perimeter) does not depend on
+    p0, so all eleven curves coincide; Fig. 2(c): the solids' perimeters coincide from rest,
+    and every p0's after the overshoot."""
+    panels = {p.name: p for p in paper_panels}
+    k = len(figures.FIG2_P0)
+
+    def curves(name):
+        cols = panels[name].columns
+        return [cols[c] for c in list(cols)[1:]], len(next(iter(cols.values())))
+
+    for name in ("fig2_orientation", "fig3_orientation", "fig3_perimeter"):
+        ys, n = curves(name)
+        assert figures.coinciding(ys, log=panels[name].logy) == [(tuple(range(k)), 0, n)]
+    ys, n = curves("fig2_perimeter")
+    runs = figures.coinciding(ys)
+    solids = tuple(i for i, p0 in enumerate(figures.FIG2_P0) if p0 <= 3.85)
+    assert any(a == 0 and set(solids) <= set(m) for m, a, _ in runs)
+    assert any(m == tuple(range(k)) and b == n for m, _, b in runs)
+    colours = [figures.p0_colour(p) for p in figures.FIG2_P0]
+    for stem in ("fig2_startup", "fig3_flow_curves"):
+        fig = figures.plot_stack(stem, figures.layouts(paper_panels)[stem])
+        ax = fig.axes[1]                                         # (b): the orientation
+        assert [t.get_text() for t in ax.get_legend().get_texts()] == [f"all {k} coincide"]
+        counts = shown_colours(fig, ax, colours)      # (anti-aliasing adds to some)
+        assert min(counts.values()) > 0.3 * np.median(list(counts.values())), (stem, counts)
+
+
+def test_figure_data_says_what_it_does_before_it_starts(monkeypatch):
+    messages = []
+
+    class Stop(Exception):
+        pass
+
+    class Startup:
+        def __init__(self, *args, **kwargs):
+            pass
+
+        def run(self, *args, **kwargs):
+            messages.append("run")
+            raise Stop
+
+    monkeypatch.setattr(figures, "Startup", Startup)
+    with pytest.raises(Stop):
+        figure_data(n=11, progress=messages.append)
+    assert messages[0].startswith("Fig. 1a: shear startup") and messages[1] == "run"
+
+
+def test_a_cold_cli_run_says_it_derives_and_compiles(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(figures, "figure_data", lambda n, progress: small_panels())
+    monkeypatch.setattr(figures, "protocol_data", lambda progress: (progress("creep"), [])[1])
+    cache_dir = tmp_path / "cache"
+    cache_dir.mkdir()
+    monkeypatch.setenv("RHEOFRAME_CACHE_DIR", str(cache_dir))
+    assert main(["figures", "--out", str(tmp_path / "out"), "--dpi", "50"]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert "sympy" in err[0] and "numba" in err[0] and "first run" in err[0]
+    assert all(line.startswith("rheoframe figures") for line in err), err
+    assert "creep" in err[1] and "plotting" in err[2]
+    (cache_dir / "rf_tissuemodel_0123abcd.py").write_text("CACHE_KEY = '0123abcd'\n")
+    assert main(["figures", "--out", str(tmp_path / "out"), "--dpi", "50"]) == 0
+    err = capsys.readouterr().err
+    assert "sympy" not in err and "plotting" in err

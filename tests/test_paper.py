@@ -60,8 +60,15 @@ def test_rigidity_transition_two_ways():
 
 
 def test_paper_colours_and_settings():
+    """The colours of rheoframe figures (one map, rheoframe.palette): the paper's at its
+    p0, and p0 off the paper's grid neither rounded nor clipped onto it."""
+    from rheoframe import palette
+
     assert [p0_colour(p) for p in (3.5, 3.55, 3.6, 3.85, 4.0)] == [
-        "black", "red", "green", "purple", "orange"]
+        palette.PAPER_COLOURS[i] for i in (0, 1, 2, 7, 10)]
+    assert p0_colour(3.62) not in (p0_colour(3.60), p0_colour(3.65))
+    assert p0_colour(3.3) != p0_colour(3.4) != p0_colour(3.5)
+    assert p0_colour(4.3) != p0_colour(4.2) != p0_colour(4.1)
     quick = PaperSettings.quick()
     assert quick.cells == 64 and quick.seeds == 2 and 1e-3 in quick.all_rates
     full = PaperSettings()
@@ -154,3 +161,41 @@ def test_paper_end_to_end_tiny(tmp_path):
         assert (out / name).stat().st_size > 0
     summary = json.loads((out / "paper.json").read_text())
     assert summary["store"]["done"] == summary["store"]["total"] == 2 * 2 * 2
+
+
+def test_side_by_side_figures_mark_the_coinciding_continuum_curves(tmp_path, monkeypatch):
+    """The fitted continuum's orientation does not depend on p0: its curves coincide and
+    the panel says so; the vertex column and the distinct curves are drawn plainly."""
+    import matplotlib.pyplot as plt
+
+    from rheoframe.fit.paper import plot_side_by_side
+
+    x = np.linspace(0.0, 2.0, 21)
+    rates = np.array([1e-3, 1e-2, 1e-1])
+    p0s = (3.6, 3.95)
+
+    def columns(grid, name, p0, err):
+        stress = (4.0 - p0) * (1 + grid)
+        cols = {name: grid, "shear_stress": stress, "orientation_xy": grid / (1 + grid),
+                "perimeter": max(p0, 3.85) + grid}
+        return {k: (v, err * np.ones_like(v)) if k != name and err else v
+                for k, v in cols.items()}
+
+    data = {"startup": {p: columns(x, "strain", p, 0.01) for p in p0s},
+            "flow": {p: columns(rates, "rate", p, 0.01) for p in p0s}}
+    startup = {p: columns(x, "strain", p, 0.0) for p in p0s}
+    flow = {p: columns(rates, "rate", p, 0.0) for p in p0s}
+    figs = []
+    monkeypatch.setattr(plt, "close", figs.append)
+    settings = PaperSettings.quick(p0s=p0s, cells=16, seeds=2)
+    paths = plot_side_by_side(data, startup, flow, settings, tmp_path)
+    assert [p.name for p in paths] == ["fig2_startup.png", "fig3_flow_curves.png"]
+    assert all(p.stat().st_size > 0 for p in paths)
+    for fig in figs:
+        axes = np.array(fig.axes).reshape(3, 2)
+        stress, orientation = axes[0, 1], axes[1, 1]
+        legend = orientation.get_legend()
+        assert [t.get_text() for t in legend.get_texts()] == ["all 2 coincide"]
+        assert stress.get_legend() is None                    # distinct: drawn plainly
+        colours = {line.get_color() for line in orientation.get_lines()}
+        assert colours == {p0_colour(p) for p in p0s}

@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..palette import p0_colour
 from .columns import result_columns
 from .dataset import Dataset
 from .problem import FitProblem
@@ -42,18 +43,6 @@ __all__ = ["PaperSettings", "PAPER_VALUES", "run_paper", "add_subparser", "p0_co
 
 #: The paper's best-fit values (Appendix).
 PAPER_VALUES = {"p0_star": 3.85, "alpha": 0.36, "beta": 2.0, "tau_p": 0.1}
-
-#: The paper's colour coding of Figs. 2 and 3: p0 = 3.50, 3.55, ... 4.00 in black, red,
-#: green, ... orange, with p0* = 3.85 in purple (gnuplot-like sequence; our reading).
-_COLOURS = ["black", "red", "green", "blue", "magenta", "cyan", "goldenrod", "purple",
-            "saddlebrown", "grey", "orange"]
-
-
-def p0_colour(p0: float) -> str:
-    """The paper's colour for target shape index ``p0`` (nearest of 3.50, 3.55, ... 4.00)."""
-    i = int(np.clip(np.rint((p0 - 3.5) / 0.05), 0, len(_COLOURS) - 1))
-    return _COLOURS[i]
-
 
 @dataclass(frozen=True)
 class PaperSettings:
@@ -415,12 +404,16 @@ def _continuum_curves(problem, result, data, settings):
 def plot_side_by_side(data: dict, startup: dict, flow: dict, settings: PaperSettings,
                       out: Path) -> list[Path]:
     """Fig. 2 and Fig. 3 as the paper lays them out: vertex (left), fitted continuum
-    (right); rows shear stress, orientation ``sigma_xy``, perimeter; colour by ``p0``.
+    (right); rows shear stress, orientation ``sigma_xy``, perimeter; colour by ``p0``
+    (:func:`rheoframe.palette.p0_colour`, as in ``rheoframe figures``), continuum curves
+    that coincide dashed in each colour in turn.
     """
     import matplotlib
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
+
+    from ..figures import mark_coinciding
 
     rows = [("shear_stress", r"shear stress $\Sigma$"),
             ("orientation_xy", r"orientation $\sigma_{xy}$"), ("perimeter", r"perimeter $p$")]
@@ -444,8 +437,16 @@ def plot_side_by_side(data: dict, startup: dict, flow: dict, settings: PaperSett
                     axes[i, 0].fill_between(xs, mean - err, mean + err, color=colour,
                                             alpha=0.15, lw=0)
                 axes[i, 1].plot(continuum[p0][x], continuum[p0][col], color=colour, lw=1.3)
-        for i, (_col, label) in enumerate(rows):
+        for i, (col, label) in enumerate(rows):
             axes[i, 0].set_ylabel(label)
+            # the continuum orientation does not depend on p0: say where curves coincide
+            p0s = sorted(continuum)
+            note = mark_coinciding(axes[i, 1], continuum[p0s[0]][x],
+                                   [continuum[p][col] for p in p0s],
+                                   [p0_colour(p) for p in p0s], lw=1.3)
+            if note is not None:
+                axes[i, 1].legend(handles=[note[0]], labels=[note[1]], loc="best",
+                                  fontsize=6, frameon=False)
         for j in (0, 1):
             axes[-1, j].set_xlabel(r"strain $\gamma$" if x == "strain" else r"rate $\dot\gamma$")
             if x == "rate":
