@@ -38,12 +38,13 @@ from .response import Response
 from .solvers import Scipy, SolverError
 from .step import instantaneous_step
 
-__all__ = ["CreepError", "step_for_stress", "constrained_rate", "creep"]
+__all__ = ["CreepError", "step_for_stress", "constrained_rate", "check_holdable", "creep"]
 
 MAX_STEP_STRAIN = 1e3   # largest instantaneous step searched for the stress jump
 STEP_XTOL = 1e-15       # tolerance on g0 relative to its bracket; the step map is exact to 1e-12
 ROOT_RTOL = 1e-13       # |g(gd)| below ROOT_RTOL * (terms of g) counts as a root
 BAUMGARTE = 10.0        # k times the duration of the run
+BAUMGARTE_FLOOR = 1e-2  # smallest k, as a fraction of the fastest material rate at t = 0+
 METHODS = ("LSODA", "Radau", "BDF")
 DIFFERENCE = 1e-7       # relative step of the one-sided differences in the Jacobian
 MAX_EVALUATIONS = 50_000  # right-hand sides + Jacobians per run (normal runs: < 3,000)
@@ -104,7 +105,7 @@ def step_for_stress(model: ConstitutiveModel, stress: float, *,
 
 
 def constrained_rate(system, y: np.ndarray, c: np.ndarray, shift: float = 0.0,
-                     previous: float = 0.0, max_rate: float = 1e9) -> float:
+                     previous: float = 0.0, max_rate: float = np.inf) -> float:
     """The signed shear rate ``gd`` with ``d Sigma_xy / dt + shift = 0`` at state ``y``.
 
     Parameters
@@ -121,7 +122,9 @@ def constrained_rate(system, y: np.ndarray, c: np.ndarray, shift: float = 0.0,
         The rate a moment before (1/time): of the branches with a root, the one of its sign
         is taken (continuity); ``gd >= 0`` first at ``0``.
     max_rate : float
-        Rates beyond ``max_rate`` (1/time) count as divergent (no root).
+        Rates beyond ``max_rate`` (1/time) count as divergent (no root); by default only a
+        branch on which ``g`` never changes sign (within 60 secant or doubling steps, or
+        before ``g`` overflows) has none.
 
     Returns
     -------
@@ -150,12 +153,17 @@ def constrained_rate(system, y: np.ndarray, c: np.ndarray, shift: float = 0.0,
 def _branch_root(g, g0: float, sign: float, scale: float, max_rate: float) -> float | None:
     """Root of ``g(sign x)`` over ``0 < x <= max_rate`` from ``g(0) = g0``: secant steps
     (exact at once where ``g`` is affine on the branch), bracketed by Brent's method where
-    the secant stalls; ``None`` if there is none.
+    the secant stalls; ``None`` if there is none, or if the first trial rate moves ``g`` by
+    no more than its round-off (``ROOT_RTOL`` of ``|g(0)|``): a flat branch, on which a
+    secant root would be a quotient of round-off (the tissue model's liquids above the
+    holdable stress).
     """
     x0, f0 = 0.0, g0
     x1 = scale
     f1 = g(sign * x1)
     for _ in range(60):
+        if not (np.isfinite(f1) and np.isfinite(x1)):
+            return None                       # g overflowed before changing sign
         tol = ROOT_RTOL * (abs(g0) + abs(f1 - g0))
         if abs(f1) <= tol:
             return sign * x1
@@ -166,6 +174,8 @@ def _branch_root(g, g0: float, sign: float, scale: float, max_rate: float) -> fl
             # BRENT_ITERATIONS halvings at most): the rate is then known to within a bracket
             # of 2^-BRENT_ITERATIONS of the first, far below what g resolves.
             return sign * root
+        if x0 == 0 and abs(f1 - g0) <= ROOT_RTOL * abs(g0):
+            return None                       # flat: the rate does not move g
         slope = (f1 - f0) / (x1 - x0)
         step = -f1 / slope if slope != 0 else np.inf
         x_new: float | None = x1 + step if 0 < step < np.inf else 2 * x1
@@ -261,8 +271,66 @@ class _Reduced:
         return J
 
 
+def check_holdable(system, x: np.ndarray, c: np.ndarray, who: str, step_strain: float,
+                   max_rate: float = np.inf) -> float:
+    """The shear rate that holds the stress right after the jump, or a ``CreepError``.
+
+    Parameters
+    ----------
+    system : CompiledSystem
+        Time-clock simple-shear system.
+    x : ndarray, shape (m,)
+        Unknowns right after the stress jump.
+    c : ndarray, shape (k,)
+        Parameter vector (not modified).
+    who : str
+        Names the run in the message.
+    step_strain : float
+        The jump ``g0`` (dimensionless), for the message.
+    max_rate : float
+        Largest rate searched (1/time).
+
+    Returns
+    -------
+    float
+        The rate ``gd(0+)`` (1/time).
+
+    Raises
+    ------
+    CreepError
+        If no rate of either sign keeps ``d Sigma_xy / dt = 0``: the stress grows by itself
+        after the jump faster than any flow relaxes it.  In the tissue model this is a
+        liquid (``p0 >= p0*``, where ``p(0+) - p0 = sigma_xy(0+) = g0``) above about the
+        flow-curve stress at rate 1.3-1.5: the perimeter's relaxation towards
+        ``p0* + alpha sigma:sigma`` stiffens it, and reverse shear raises ``p`` (by
+        ``|gd|``) exactly as fast as it lowers ``sigma_xy``, so no rate slows the rise.
+    """
+    rate = constrained_rate(system, x, c.copy(), 0.0, 0.0, max_rate)
+    if np.isfinite(rate):
+        return rate
+    out = np.empty((2, 2))
+    work = c.copy()
+    work[-1] = 0.0
+    system.stress_rate(x, work, out)
+    bound = "" if np.isinf(max_rate) else f" up to |rate| = {max_rate:g}"
+    raise CreepError(f"{who}: the stress cannot be held after the jump (step strain "
+                     f"{step_strain:.6g}): at rest it grows at d Sigma_xy/dt = "
+                     f"{out[0, 1]:.6g} (stress/time) and no shear rate of either sign{bound} "
+                     f"slows it: the material stiffens faster than it can flow; a smaller "
+                     f"stress can be held (docs/creep.md, 'Errors')")
+
+
+def _fastest_rate(system, x: np.ndarray, c: np.ndarray, rate: float) -> float:
+    """Largest row sum of ``|d f / d y|`` at ``x`` and ``rate`` (1/time): the fastest rate."""
+    work = c.copy()
+    work[-1] = rate
+    jac = np.empty((system.size, system.size))
+    system.jacobian(x, work, jac)
+    return float(np.abs(jac).sum(axis=1).max())
+
+
 def creep(model: ConstitutiveModel, stress: float, times, *, rtol: float = 1e-10,
-          method: str = "LSODA", max_rate: float = 1e9, label: str | None = None,
+          method: str = "LSODA", max_rate: float = np.inf, label: str | None = None,
           max_evaluations: int = MAX_EVALUATIONS) -> Response:
     """Creep of ``model`` under the shear stress ``stress`` switched on at ``t = 0`` from rest.
 
@@ -281,7 +349,9 @@ def creep(model: ConstitutiveModel, stress: float, times, *, rtol: float = 1e-10
     method : {"LSODA", "Radau", "BDF"}
         scipy integrator (all given the chain-rule Jacobian).
     max_rate : float
-        Rates beyond it (1/time) count as a divergence of the rate.
+        Rates beyond it (1/time) count as a divergence of the rate (default: none; holding a
+        large stress right after the jump can take reverse rates of ``1e9`` and more near
+        ``p0*``, for a moment).
     label : str, optional
         Names the caller (a protocol) in error messages.
     max_evaluations : int
@@ -302,17 +372,20 @@ def creep(model: ConstitutiveModel, stress: float, times, *, rtol: float = 1e-10
     ValueError
         For a stress that is not finite and ``> 0``, bad ``times`` or an unknown method.
     CreepError
-        If no step reaches ``stress`` at ``t = 0+``, if no rate holds ``Sigma_xy`` constant
+        If no step reaches ``stress`` at ``t = 0+``, if the stress cannot be held right after
+        the jump (:func:`check_holdable`), if no rate holds ``Sigma_xy`` constant
         (or it diverges) at some time, if the integration fails or stalls past
         ``max_evaluations``; the time reached is named.
 
     Notes
     -----
-    Baumgarte stabilisation with ``k = BAUMGARTE / duration``: a residual
+    Baumgarte stabilisation with ``k = max(BAUMGARTE / duration, BAUMGARTE_FLOOR * |J|)``,
+    ``|J|`` the largest row sum of ``|d f / d y|`` right after the jump: a residual
     ``Sigma_xy - S0`` can no longer grow secularly over the run; it is driven only by the
     local error (``~ rtol``) and stays of that order (measured ``< 1e-9``, mostly the
-    interpolation to the output times).  ``k`` is slow against the material's own rates, so
-    it adds no stiffness.
+    interpolation to the output times).  ``k`` is slow against the material's fastest rate,
+    so it adds no stiffness, and fast against the difference Jacobian's error along the
+    constraint (see the module notes).
     """
     if not (np.isfinite(stress) and stress > 0):
         raise ValueError(f"stress = {stress!r} must be a finite number > 0")
@@ -329,9 +402,12 @@ def creep(model: ConstitutiveModel, stress: float, times, *, rtol: float = 1e-10
     flow = Flow.simple_shear(0.0)
     params = model.parameters
     system = system_for(model, flow, state, clock="time")
-    reduced = _Reduced(system, parameter_vector(system, params, flow), stress,
-                       BAUMGARTE / times[-1], max_rate, who, max_evaluations)
-    y0 = np.append(to_unknowns(system, state, params, 1.0), g0)
+    c = parameter_vector(system, params, flow)
+    x0 = to_unknowns(system, state, params, 1.0)
+    rate0 = check_holdable(system, x0, c, who, g0, max_rate)
+    k = max(BAUMGARTE / times[-1], BAUMGARTE_FLOOR * _fastest_rate(system, x0, c, rate0))
+    reduced = _Reduced(system, c, stress, k, max_rate, who, max_evaluations)
+    y0 = np.append(x0, g0)
     m = system.size
     size = np.abs(y0)
     atol = 1e-3 * rtol * np.where(size > 0, size, size.max())

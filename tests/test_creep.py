@@ -234,3 +234,95 @@ def test_creep_evaluation_bound_is_a_parameter():
     assert r.info["stats"]["rhs_evaluations"] < 3000
     with pytest.raises(CreepError, match="after 20 right-hand-side"):
         creep(Maxwell(), 0.5, times, max_evaluations=20)
+
+
+# --- issue 16: long creeps above yield settle on the flow curve; unholdable stresses -----
+
+PAPER_SOLIDS = [3.5, 3.7, 3.8]                  # paper p0 values below p0* = 3.85
+PAPER_LIQUIDS = [3.85, 3.95, 4.0]
+
+
+def holding_drift(m: TissueModel, stress: float) -> tuple[float, float]:
+    """``d Sigma_xy / dt`` at zero rate right after the stress jump of a tissue *liquid*
+    (``p0 >= p0*``), and its change per unit reverse rate, written out by hand from the
+    paper's equations: after a step ``g`` from rest, ``sigma = [[g^2, g], [g, 0]]``,
+    ``p = p0 + g``, ``a = 2 beta (1 - exp(-g))``, so ``S0 = C g^2``.  Then
+    ``dp/dt = |gd| - (p - p0)(p - p0* - alpha sigma:sigma) / tau_p`` and
+    ``dsxy/dt = gd (syy + 1) - a sxy`` give the two numbers."""
+    g = np.sqrt(stress / m.C)
+    p, sxy = m.p0 + g, g
+    ss = g**4 + 2 * g**2
+    a = 2 * m.beta * (1 - np.exp(-g))
+    dp = -(p - m.p0) * (p - m.p0_star - m.alpha * ss) / m.tau_p
+    drift = m.C * (dp * sxy + (p - m.p0) * (-a * sxy))
+    reverse = m.C * (1.0 * sxy + (p - m.p0) * -1.0)     # gd = -1: |gd| = 1, syy + 1 = 1
+    return drift, reverse
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("p0", PAPER_SOLIDS + PAPER_LIQUIDS)
+@pytest.mark.parametrize("rate", [1e-2, 1.0, 10.0])
+@pytest.mark.parametrize("duration", [1e5, 1e10])
+def test_long_creep_settles_on_the_flow_curve(p0, rate, duration):
+    """A creep at the flow-curve stress of ``rate`` ends at ``rate`` to 1e-6, for durations
+    up to 1e10 (a regression: at 1e10 LSODA stalled in steady flow and the work bound
+    raised ``gave up at t = 4.9e9``).  Liquids above their holdable stress are tested
+    below."""
+    m = TissueModel(p0=p0)
+    stress = float(rf.protocols.FlowCurve([rate]).run(m).shear_stress[0])
+    if p0 >= m.p0_star and holding_drift(m, stress)[0] > 0:
+        pytest.skip("above the liquid's holdable stress: test_unholdable_stress_raises")
+    if rate * duration < 1e4:
+        pytest.skip("too short to settle (the steady rate is reached after strain ~1e3)")
+    r = rf.protocols.Creep(stress=stress, duration=duration, n=41).run(m)
+    assert r.rate[-1] == pytest.approx(rate, rel=1e-6)
+    assert r.info["constraint_error"] < 1e-8
+
+
+def test_long_creep_at_the_issue_stress():
+    """The issue's case: ``Creep(stress=0.214, duration=1e10)`` on ``TissueModel(p0=3.7)``
+    settles on the flow curve (the rate there by Brent on ``FlowCurve``)."""
+    m = TissueModel(p0=3.7)
+    r = rf.protocols.Creep(stress=0.214, duration=1e10, n=31).run(m)
+    assert r.rate[-1] == pytest.approx(flow_curve_rate(m, 0.214), rel=1e-6)
+
+
+def test_holding_drift_by_hand_matches_the_compiled_system():
+    """The hand-written drift of :func:`holding_drift` is the compiled ``stress_rate`` (so
+    the test below decides holdability independently of the creep driver)."""
+    from rheoframe.codegen import parameter_vector
+    from rheoframe.flow import Flow
+    from rheoframe.integrate import system_for, to_unknowns
+
+    for p0, stress in [(3.85, 1.0), (4.0, 5.7), (3.95, 0.3)]:
+        m = TissueModel(p0=p0)
+        g0, state = step_for_stress(m, stress)
+        assert g0 == pytest.approx(np.sqrt(stress), rel=1e-10)
+        system = system_for(m, Flow.simple_shear(0.0), state, clock="time")
+        c = parameter_vector(system, m.parameters, Flow.simple_shear(0.0))
+        y = to_unknowns(system, state, m.parameters, 1.0)
+        out = np.empty((2, 2))
+        system.stress_rate(y, c, out)                          # c[-1] = rate = 0
+        drift, reverse = holding_drift(m, stress)
+        assert out[0, 1] == pytest.approx(drift, rel=1e-9, abs=1e-12 * stress)
+        c[-1] = -1.0
+        system.stress_rate(y, c, out)
+        assert out[0, 1] - drift == pytest.approx(reverse, abs=1e-9 * max(abs(drift), 1.0))
+
+
+@pytest.mark.parametrize("p0", PAPER_LIQUIDS)
+@pytest.mark.parametrize("rate", [1.0, 1.5, 3.0, 10.0])
+def test_unholdable_stress_raises(p0, rate):
+    """For a liquid the reverse-rate slope of ``d Sigma/dt`` vanishes right after the jump
+    (``p - p0 = sigma_xy``), so a stress whose drift is positive cannot be held: a
+    ``CreepError`` that says so; one whose drift is negative creeps (decided by hand)."""
+    m = TissueModel(p0=p0)
+    stress = float(rf.protocols.FlowCurve([rate]).run(m).shear_stress[0])
+    drift, reverse = holding_drift(m, stress)
+    assert reverse == pytest.approx(0.0, abs=1e-12 * stress)
+    creep = rf.protocols.Creep(stress=stress, duration=100.0, n=11)
+    if drift > 0:
+        with pytest.raises(CreepError, match=r"Creep\(stress=.*cannot be held after the jump"):
+            creep.run(m)
+    else:
+        assert np.all(np.isfinite(creep.run(m).strain))
