@@ -20,15 +20,12 @@ __all__ = ["StepStrain", "relaxation_times", "check_relaxation_grid", "plain_sta
 
 SPACINGS = ("log", "linear")
 
-#: Smallest output time (and linear spacing) of a relaxation grid: the smallest normal float.
-_TINY = float(np.finfo(float).tiny)
-#: Smallest log10 ratio between consecutive log-spaced outputs: far above the rounding of
-#: the exponents (``~1e-13`` at 300 decades), so consecutive times always differ.
-MIN_LOG_STEP = 1e-10
-
 #: Checks of the settings of a relaxation output grid (:func:`relaxation_times`).
 GRID_RULES = {"duration": Real(0.0), "n": Integer(2), "spacing": Choice(SPACINGS),
               "decades": Real(0.0)}
+
+#: The smallest positive float: a log grid's first time must not round below it (to 0).
+_SMALLEST = float(np.nextafter(0.0, 1.0))
 
 
 def relaxation_times(duration: float, n: int, spacing: str = "log",
@@ -63,32 +60,31 @@ def check_relaxation_grid(duration: float, n: int, spacing: str = "log",
     strictly increasing, finite times from 0 (the settings already passed
     :data:`GRID_RULES`).
 
-    Refused: a log grid whose first time ``duration * 10**-decades`` underflows (below the
-    smallest normal float, e.g. ``decades = 400``), a log grid too narrow for its outputs to
-    differ (``decades / (n - 2) < MIN_LOG_STEP``), a linear grid whose spacing
-    ``duration / (n - 1)`` underflows.
+    Refused: a log grid whose first time ``duration * 10**-decades`` underflows to 0 (e.g.
+    ``decades = 400``, which numpy's ``geomspace`` would only refuse when the run starts),
+    and a grid whose consecutive times coincide in floating point (a log grid with too few
+    decades for its ``n``, a linear grid too short for its ``n``).
 
     Raises
     ------
     ValueError
-        Naming ``decades`` (or ``duration``, ``n``) and the allowed range.
+        Naming ``decades`` (or ``duration`` and ``n``) and the allowed range.
     """
-    if spacing == "linear":
-        if not duration / (n - 1) >= _TINY:
-            raise ValueError(f"duration = {duration!r} is too short for n = {n} linearly spaced "
-                             f"outputs: their spacing duration / (n - 1) underflows (must be "
-                             f">= {_TINY:.3g})")
-        return
-    first = duration * 10.0 ** -decades
-    if not first >= _TINY:
-        most = math.log10(duration) - math.log10(_TINY)
+    if spacing == "log" and not duration * 10.0 ** -decades > 0:
+        most = min(0.0, math.log10(duration)) - math.log10(_SMALLEST)  # 10**-decades too
         raise ValueError(f"decades = {decades!r} is too many for duration = {duration!r}: the "
-                         f"first output time duration * 10**-decades = {first:.3g} underflows "
-                         f"(0 < decades <= {most:.4g} here)")
-    if n > 2 and not decades / (n - 2) >= MIN_LOG_STEP:
-        raise ValueError(f"decades = {decades!r} is too few for n = {n} log-spaced outputs: "
-                         f"consecutive times would coincide (decades >= "
-                         f"{MIN_LOG_STEP * (n - 2):.3g} for this n)")
+                         f"first output time duration * 10**-decades underflows to 0 "
+                         f"(0 < decades <= about {most:.4g} here)")
+    times = relaxation_times(duration, n, spacing, decades)
+    if np.all(np.diff(times) > 0):
+        return
+    if spacing == "log":
+        raise ValueError(f"decades = {decades!r} is too few for n = {n} log-spaced outputs "
+                         f"up to duration = {duration!r}: consecutive output times coincide "
+                         f"(give more decades or a smaller n)")
+    raise ValueError(f"duration = {duration!r} is too short for n = {n} linearly spaced "
+                     f"outputs: consecutive output times coincide (give a longer duration or "
+                     f"a smaller n)")
 
 
 def plain_state(fields: dict) -> dict:

@@ -265,10 +265,11 @@ def test_overflowing_duration_names_strain_and_rate(make, names):
 # --- issue 16 item 13: settings that would only fail later, refused by the protocol's check ---
 
 @pytest.mark.parametrize("settings, named", [
-    ({"decades": 400}, r"^decades = 400.0 is too many for duration = 10.0: .* underflows "
-                       r"\(0 < decades <= 308.7 here\)"),
+    ({"decades": 400}, r"^decades = 400.0 is too many for duration = 10.0: .* underflows to 0 "
+                       r"\(0 < decades <= about 323.3 here\)"),
     ({"decades": 1e-20}, r"^decades = 1e-20 is too few for n = 201 log-spaced outputs"),
-    ({"spacing": "linear", "duration": 1e-310}, r"^duration = 1e-310 is too short for n = 201"),
+    ({"spacing": "linear", "duration": 1e-321, "n": 1000},
+     r"^duration = 1e-321 is too short for n = 1000 linearly spaced outputs"),
 ])
 def test_step_strain_grids_that_cannot_be_built_are_refused(settings, named):
     with pytest.raises(ValueError, match=named):
@@ -276,7 +277,8 @@ def test_step_strain_grids_that_cannot_be_built_are_refused(settings, named):
 
 
 def test_step_strain_grids_at_the_edge_are_accepted_and_increasing():
-    for settings in ({"decades": 308.5}, {"decades": 1e-6}, {"spacing": "linear",
-                                                              "duration": 1e-300}):
+    for settings in ({"decades": 308.5}, {"decades": 1e-6}, {"duration": 1e-300, "n": 40,
+                                                              "decades": 12.0},
+                     {"spacing": "linear", "duration": 1e-300}):
         t = P.StepStrain(**{"amplitude": 0.1, "duration": 10.0, **settings}).times()
         assert t[0] == 0 and np.all(np.diff(t) > 0) and np.all(np.isfinite(t)), settings
