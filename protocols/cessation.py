@@ -13,7 +13,13 @@ from rheoframe.response import Response
 from rheoframe.validation import Real
 
 from .base import Protocol, check_duration, check_material
-from .step_strain import GRID_RULES, last_state, plain_state, relaxation_times
+from .step_strain import (
+    GRID_RULES,
+    check_relaxation_grid,
+    last_state,
+    plain_state,
+    relaxation_times,
+)
 
 __all__ = ["Cessation"]
 
@@ -65,9 +71,12 @@ class Cessation(Protocol):
              **GRID_RULES}
 
     def check(self) -> None:
-        """A finite shear before the stop must last a finite time."""
+        """A finite shear before the stop must last a finite time, and the output grid must
+        be representable (:func:`~rheoframe.protocols.step_strain.check_relaxation_grid`).
+        """
         if not self.steady:
             check_duration(self.strain_before, self.rate, "strain_before")
+        check_relaxation_grid(self.duration, self.n, self.spacing, self.decades)
 
     @property
     def steady(self) -> bool:

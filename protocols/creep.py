@@ -12,7 +12,7 @@ from rheoframe.response import Response
 from rheoframe.validation import Real
 
 from .base import Protocol, check_material
-from .step_strain import GRID_RULES, relaxation_times
+from .step_strain import GRID_RULES, check_relaxation_grid, relaxation_times
 
 __all__ = ["Creep"]
 
@@ -64,6 +64,12 @@ class Creep(Protocol):
     decades: float = 6.0
 
     rules = {"stress": Real(0.0), **GRID_RULES}
+
+    def check(self) -> None:
+        """The output grid must be representable
+        (:func:`~rheoframe.protocols.step_strain.check_relaxation_grid`).
+        """
+        check_relaxation_grid(self.duration, self.n, self.spacing, self.decades)
 
     def times(self) -> np.ndarray:
         """Output times, shape ``(n,)``, from the stress jump."""

@@ -282,3 +282,18 @@ def test_step_strain_grids_at_the_edge_are_accepted_and_increasing():
                      {"spacing": "linear", "duration": 1e-300}):
         t = P.StepStrain(**{"amplitude": 0.1, "duration": 10.0, **settings}).times()
         assert t[0] == 0 and np.all(np.diff(t) > 0) and np.all(np.isfinite(t)), settings
+
+
+@pytest.mark.parametrize("make", [
+    lambda **kw: P.Creep(stress=0.5, duration=10.0, **kw),
+    lambda **kw: P.Cessation(rate=1e-2, strain_before=None, duration=10.0, **kw),
+], ids=["Creep", "Cessation"])
+@pytest.mark.parametrize("settings, named", [
+    ({"decades": 400}, r"^decades = 400.0 is too many for duration = 10.0"),
+    ({"decades": 1e-20}, r"^decades = 1e-20 is too few"),
+])
+def test_creep_and_cessation_grids_that_cannot_be_built_are_refused(make, settings, named):
+    """``Creep(decades=400)`` and ``Cessation(decades=400)`` were built and then failed in
+    numpy at run time ("Geometric sequence cannot include zero")."""
+    with pytest.raises(ValueError, match=named):
+        make(**settings)
