@@ -63,6 +63,11 @@ LINE_WIDTH = 1.1
 #: axis) are drawn as coinciding (:func:`coinciding`): well under the 1.1 pt line width
 #: on a panel of ~120 pt.
 COINCIDE_TOL = 0.004
+#: Shortest stretch of coinciding curves that is marked, as a fraction of the x range.
+COINCIDE_MIN_EXTENT = 0.01
+#: Two curves close over less than this fraction of the x range that leave in the other
+#: order cross there; they are not marked as coinciding.
+COINCIDE_CROSSING = 0.1
 #: Dash length where curves coincide, points: each curve's colour in turn.
 COINCIDE_DASH = 2.5
 
@@ -458,9 +463,15 @@ def _dashes_in_turn(rank: int, count: int, dash: float, lw: float) -> tuple:
     return ((count - rank) % count * on, (on, (count - 1) * on))
 
 
-def mark_coinciding(ax, x, ys, colours, log: bool = False, lw: float = LINE_WIDTH):
+def mark_coinciding(ax, x, ys, colours, log: bool = False, lw: float = LINE_WIDTH,
+                    logx: bool = False):
     """Overlay the stretches where curves coincide with dashes of each curve's colour in
     turn, so that every colour shows there.
+
+    Stretches shorter than ``COINCIDE_MIN_EXTENT`` of the x range are left out, and so are
+    crossings (two curves that leave a stretch shorter than ``COINCIDE_CROSSING`` of the x
+    range in the other order than they entered it): curves that only cross or touch do
+    not coincide.
 
     Parameters
     ----------
@@ -476,6 +487,8 @@ def mark_coinciding(ax, x, ys, colours, log: bool = False, lw: float = LINE_WIDT
         The y axis is logarithmic (see :func:`coinciding`).
     lw : float
         Line width of the curves, points.
+    logx : bool
+        The x axis is logarithmic (stretch lengths are compared in ``log10 x``).
 
     Returns
     -------
@@ -486,7 +499,20 @@ def mark_coinciding(ax, x, ys, colours, log: bool = False, lw: float = LINE_WIDT
     """
     from matplotlib.lines import Line2D
 
-    runs = coinciding(ys, log=log)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xs = np.log10(np.asarray(x, dtype=float)) if logx else np.asarray(x, dtype=float)
+    finite = xs[np.isfinite(xs)]
+    span = float(np.ptp(finite)) if finite.size else 0.0
+
+    def crossing(members: tuple, start: int, stop: int) -> bool:
+        if len(members) != 2 or start == 0 or stop == len(xs):
+            return False
+        i, j = members
+        return bool((ys[i][start - 1] - ys[j][start - 1]) * (ys[i][stop] - ys[j][stop]) < 0)
+
+    runs = [(m, a, b) for m, a, b in coinciding(ys, log=log)
+            if np.ptp(xs[a:b]) >= COINCIDE_MIN_EXTENT * span > 0
+            and not (np.ptp(xs[a:b]) < COINCIDE_CROSSING * span and crossing(m, a, b))]
     for members, start, stop in runs:
         part = slice(start, min(stop + 1, len(x)))     # on to the next sample: no gaps
         if part.stop - part.start < 2:
@@ -530,7 +556,7 @@ def _draw(ax, panel: Panel) -> tuple[list, list]:
             plain.append((panel.columns[name], colour))
     if len(plain) > 1:
         note = mark_coinciding(ax, x, [y for y, _ in plain], [c for _, c in plain],
-                                panel.logy, lw)
+                               panel.logy, lw, logx=panel.logx)
         if note is not None:
             handles.append(note[0])
             labels.append(note[1])
@@ -712,7 +738,7 @@ def _cold_start_note() -> str | None:
         return None
     return (f"no compiled tissue-model code in {directory} yet: this first run derives the "
             "model's equations with sympy and compiles them with numba as each new flow "
-            "comes up (about two minutes on 2 cores); later runs reuse them")
+            "comes up (about two minutes of CPU time); later runs reuse them")
 
 
 def main(out: str | Path, n: int = 2001, fmt: str = "png", dpi: int = DEFAULT_DPI) -> None:

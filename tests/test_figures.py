@@ -266,10 +266,14 @@ def test_coinciding_curves_show_every_colour_and_the_legend_says_so(distinct):
     assert labels[:-1] == [f"{p:.2f}" for p in panel.p0.values()]
 
 
-def test_distinct_curves_are_drawn_plainly():
-    x = np.linspace(0.0, 1.0, 11)
+@pytest.mark.parametrize("crossing", [False, True])
+def test_distinct_and_crossing_curves_are_drawn_plainly(crossing):
+    x = np.linspace(0.0, 1.0, 1001)
+    ys = [x, 0.05 + 0.9 * x] if crossing else [x, x + 1]      # shallow: near for ~8 % of x
+    if crossing:                            # within reach at a few samples only
+        assert figures.coinciding(ys)
     panel = figures.Panel("apart", "apart", xlabel="x", ylabel="y",
-                          **figures._curves("x", x, (3.5, 3.6), [x, x + 1]))
+                          **figures._curves("x", x, (3.5, 3.6), ys))
     ax = figures.plot_panel(panel).axes[0]
     assert len(ax.get_lines()) == 2
     assert [t.get_text() for t in ax.get_legend().get_texts()] == ["3.50", "3.60"]

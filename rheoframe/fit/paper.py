@@ -443,7 +443,8 @@ def plot_side_by_side(data: dict, startup: dict, flow: dict, settings: PaperSett
             p0s = sorted(continuum)
             note = mark_coinciding(axes[i, 1], continuum[p0s[0]][x],
                                    [continuum[p][col] for p in p0s],
-                                   [p0_colour(p) for p in p0s], lw=1.3)
+                                   [p0_colour(p) for p in p0s], lw=1.3,
+                                   logx=x == "rate")
             if note is not None:
                 axes[i, 1].legend(handles=[note[0]], labels=[note[1]], loc="best",
                                   fontsize=6, frameon=False)
