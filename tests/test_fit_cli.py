@@ -224,3 +224,22 @@ def test_cli_relative_error_and_scale_covariance(tmp_path):
     assert details["errors_from"] == "data, scaled by reduced chi2"
     bad = _maxwell_spec(tmp_path, errors=False, extra="[options]\nscale_covariance = 1\n")
     assert main(["fit", str(bad), "--out", str(tmp_path / "o2")]) == 2
+
+
+@pytest.mark.parametrize("name, content, problem", [
+    ("empty.csv", b"", "is empty"),
+    ("comments.csv", b"# only a comment\n", "has no columns"),
+    ("header.csv", b"time,strain\n", "has a header (time, strain) but no data rows"),
+    ("data.xls", b"time,strain\n0,1\n1,2\n", "is named .xls but holds text"),
+    ("data.xlsx", b"\x00\x01garbage", "is not a readable Excel workbook"),
+])
+def test_unreadable_data_files_are_one_line_naming_the_path(tmp_path, capsys, name, content,
+                                                            problem):
+    """Issue 16 item 15: an empty CSV or a CSV named .xls gave a pandas traceback."""
+    (tmp_path / name).write_bytes(content)
+    spec = tmp_path / "spec.toml"
+    spec.write_text('model = "Maxwell"\nvary = ["modulus"]\n[[data]]\nprotocol = "Creep"\n'
+                    f'settings = {{ stress = 0.5 }}\nfile = "{name}"\n')
+    assert main(["fit", str(spec), "--out", str(tmp_path / "out"), "--no-figures"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and name in err[0] and problem in err[0], err

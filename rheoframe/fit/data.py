@@ -47,15 +47,47 @@ def read_table(path: str | Path, sheet: str | int | None = None):
     suffix = path.suffix.lower()
     if not path.is_file():
         raise FileNotFoundError(f"data file {str(path)!r} does not exist")
+    if path.stat().st_size == 0:
+        raise ValueError(f"data file {str(path)!r} is empty: expected a header row of column "
+                         f"names and data rows")
     if suffix in _EXCEL:
-        return pd.read_excel(path, sheet_name=0 if sheet is None else sheet)
+        try:
+            return pd.read_excel(path, sheet_name=0 if sheet is None else sheet)
+        except (ValueError, OSError, KeyError) as exc:   # not a workbook, a missing sheet
+            if _is_text(path):
+                raise ValueError(f"data file {str(path)!r} is named {suffix} but holds text "
+                                 f"(a CSV?): rename it to .csv, .tsv or .txt") from None
+            raise ValueError(f"data file {str(path)!r} is not a readable Excel workbook "
+                             f"({exc})") from None
     if suffix not in _SEPARATORS:
         raise ValueError(f"{path}: unknown data format {suffix!r}; use .csv, .tsv, .tab, "
                          f".txt or {', '.join(_EXCEL)}")
     sep = _SEPARATORS[suffix]
-    if sep is None:
-        return pd.read_csv(path, sep=r"\s+", comment="#")
-    return pd.read_csv(path, sep=sep, comment="#", skipinitialspace=True)
+    try:
+        if sep is None:
+            frame = pd.read_csv(path, sep=r"\s+", comment="#")
+        else:
+            frame = pd.read_csv(path, sep=sep, comment="#", skipinitialspace=True)
+    except pd.errors.EmptyDataError:
+        raise ValueError(f"data file {str(path)!r} has no columns (only blank or comment "
+                         f"lines)") from None
+    except (pd.errors.ParserError, UnicodeDecodeError) as exc:
+        raise ValueError(f"data file {str(path)!r} is not a readable {suffix} table "
+                         f"({str(exc).splitlines()[0]})") from None
+    if frame.empty:
+        raise ValueError(f"data file {str(path)!r} has a header ({', '.join(map(str, frame))}) "
+                         f"but no data rows")
+    return frame
+
+
+def _is_text(path: Path) -> bool:
+    """Whether the file's first kilobyte decodes as UTF-8 text without NUL bytes."""
+    head = path.read_bytes()[:1024]
+    try:
+        head.decode("utf-8")
+    except UnicodeDecodeError:
+        return False
+    return b"\0" not in head
 
 
 def _numeric(frame, name: str, source: str) -> np.ndarray:
