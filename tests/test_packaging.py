@@ -115,3 +115,17 @@ def test_readme_starts_with_the_two_commands_ci_runs():
     assert first[0].replace('pip install -e', 'pip install -q -e') in ci
     assert f"{first[1]} -q" in ci
     assert "mkdocs build --strict" in readme and "mkdocs build --strict" in ci
+
+
+def test_readme_states_measured_cold_and_warm_timings():
+    """The first run's cost as measured: wall and CPU, cold and warm, the machine's load."""
+    import re
+
+    text = " ".join((ROOT / "README.md").read_text().split())
+    found = re.search(r"cold, (\d+) s wall and (\d+) s CPU; warm \(the same cache again\), "
+                      r"(\d+) s wall and (\d+) s CPU", text)
+    assert found, "the README states cold and warm `rheoframe figures` timings"
+    cold_wall, cold_cpu, warm_wall, warm_cpu = map(int, found.groups())
+    assert warm_wall < cold_wall and warm_cpu < cold_cpu
+    assert cold_cpu <= 2 * cold_wall and warm_cpu <= 2 * warm_wall     # 2 cores at most
+    assert "2-core machine" in text and "RHEOFRAME_CACHE_DIR=$(mktemp -d)" in text
