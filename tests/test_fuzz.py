@@ -8,8 +8,13 @@ end in one of two ways:
   the output times the protocol asked for (:func:`check_result`); or
 * a documented exception (:func:`check_exception`): ``TypeError``/``ValueError`` naming the
   bad setting or parameter (with its allowed range), ``NotSupported`` for a capability the
-  material lacks, or a ``SolverError`` for a valid request the numerics cannot meet (e.g.
-  not periodic to ``tol``), naming the protocol and its settings.
+  material lacks, or a ``SolverError`` naming the protocol and its settings, which is
+  accepted only (issue 16) for a documented divergence (:data:`DOCUMENTED_DIVERGENCES`:
+  extension past the coil-stretch point, a creep stress the model cannot hold, a vertex
+  tiling too small for its strain) or for settings outside the documented ranges
+  (:func:`in_documented_range`: the extremes 1e-300 and 1e300, a creep longer than 1e10).
+  Inside those ranges the continuum model's solution exists and is finite, so a
+  ``SolverError`` there is a failure of the solver.
 
 Drawn values: tiny and huge rates, amplitudes, strains and durations (1e-12 .. 1e6 and the
 extremes 1e-300, 1e300), ``p0`` on both sides of ``p0*`` and ``p0**`` and exactly on them,
@@ -273,8 +278,38 @@ def check_result(result, proto, material) -> None:
             assert np.all(np.isfinite(cols[name])), f"non-finite {name}"
 
 
-def check_exception(exc: BaseException, names: set[str], proto_name: str) -> str:
-    """The category of a documented exception; ``AssertionError`` for anything else."""
+#: the divergences the documentation names, by the words of their message: there the
+#: model's solution does not exist (or leaves floating point), so a SolverError is its answer
+DOCUMENTED_DIVERGENCES = {
+    "extension past the coil-stretch point": "as when a stretch grows without bound",
+    "creep stress the model cannot hold": "the stress cannot be held after the jump",
+    "creep stress no step reaches": "cannot support the shear stress",
+    "vertex tiling too small for the strain": "no longer close",
+}
+#: and those of the vertex model alone (a simulated tiling need not have a periodic state)
+VERTEX_DIVERGENCES = {"vertex tiling with no periodic state": "not periodic after"}
+#: documented ranges of the drawn magnitudes (rates, strains, amplitudes, durations,
+#: stresses, frequencies): MAGNITUDE's continuous part and the tiny amplitudes
+DOCUMENTED = (1e-12, 1e6)
+MAX_CREEP_DURATION = 1e10       # issue 16: a creep above yield settles for durations up to it
+
+
+def in_documented_range(settings_: dict) -> bool:
+    """Every positive magnitude among ``settings_`` in :data:`DOCUMENTED` (a creep's duration
+    up to :data:`MAX_CREEP_DURATION`)."""
+    values = [v for v in settings_.values() if isinstance(v, float)]
+    values += [x for v in settings_.values() if isinstance(v, list)
+               for x in v if isinstance(x, float)]
+    return all(DOCUMENTED[0] <= abs(v) <= DOCUMENTED[1] for v in values if v != 0)
+
+
+def check_exception(exc: BaseException, names: set[str], proto_name: str,
+                    in_range: bool = False) -> str:
+    """The category of a documented exception; ``AssertionError`` for anything else.
+
+    ``in_range``: the settings are valid and inside the documented ranges, where a
+    ``SolverError`` is accepted only for a documented divergence.
+    """
     text = str(exc)
     if isinstance(exc, NotSupported):
         assert proto_name in text or "support" in text, text
@@ -282,7 +317,14 @@ def check_exception(exc: BaseException, names: set[str], proto_name: str) -> str
     if isinstance(exc, SolverError):       # names the protocol (a sweep: the point that failed)
         named = [p for p in (proto_name, *protocols.registry()) if f"{p}(" in text]
         assert named and "=" in text, f"SolverError not naming the protocol: {text}"
-        return "numerical limit: SolverError naming the protocol"
+        documented = dict(DOCUMENTED_DIVERGENCES)
+        if "VertexModel(" in text:
+            documented.update(VERTEX_DIVERGENCES)
+        for divergence, words in documented.items():
+            if words in text:
+                return f"documented divergence: {divergence}"
+        assert not in_range, f"SolverError on a valid input inside the documented ranges: {text}"
+        return "numerical limit outside the documented ranges: SolverError naming the protocol"
     if isinstance(exc, TypeError | ValueError):
         named = [n for n in names if n in text]
         assert named, f"{type(exc).__name__} names none of {sorted(names)}: {text}"
@@ -323,14 +365,29 @@ def run_case(model_case, proto_case) -> None:
         tally(category)
         return
     assert not (mbad or pbad), f"bad settings {sorted(mbad | pbad)} accepted"
+    in_range = in_documented_range(settings_)
+    if name == "Creep" and settings_.get("duration", 0.0) > MAX_CREEP_DURATION:
+        in_range = False
     try:
         with np.errstate(all="ignore"):
             result = proto.run(material)
     except Exception as exc:                                   # noqa: BLE001
-        tally(check_exception(exc, names, name))
+        tally(check_exception(exc, names, name, in_range))
         return
     check_result(result, proto, material)
     tally("finite result meeting the invariants")
+
+
+def has_steady_extension(material, rate: float) -> bool:
+    """Whether ``material`` has a finite steady state in planar extension at ``rate``
+    (decided by :class:`~rheoframe.protocols.ExtensionalFlowCurve`, a steady-state solver
+    independent of the transient): past it (the coil-stretch point of Maxwell at
+    ``Wi = 1/2``) the transient grows without bound and leaves floating point."""
+    try:
+        curve = protocols.get("ExtensionalFlowCurve")([rate]).run(material)
+    except (SolverError, ValueError):
+        return False
+    return bool(np.all(np.isfinite(curve.stress)))
 
 
 @st.composite
@@ -357,7 +414,8 @@ def run_late_outputs(model_case, flow_kind: str, rate: float, times: np.ndarray)
         late = material.respond(flow, times)
         full = material.respond(flow, np.concatenate([[0.0], times]))
     except Exception as exc:                                   # noqa: BLE001
-        tally(check_exception(exc, set(mparams) | {"rate", "times"}, kind))
+        in_range = flow_kind != "planar_extension" or has_steady_extension(material, rate)
+        tally(check_exception(exc, set(mparams) | {"rate", "times"}, kind, in_range))
         return
     np.testing.assert_array_equal(late.stress, full.stress[1:])
     check_response(late, material)
