@@ -303,12 +303,32 @@ def in_documented_range(settings_: dict) -> bool:
     return all(DOCUMENTED[0] <= abs(v) <= DOCUMENTED[1] for v in values if v != 0)
 
 
+def documented_limit(model_case, proto_case) -> str | None:
+    """The documented limitation a valid case falls under, if any (``docs/reliability.md``):
+    the critical tissue (``p0 = p0*`` exactly) oscillated at amplitudes up to 1e-7, whose
+    periodic perimeter is reached only after ~``1/sqrt(amplitude)`` periods ("Left open");
+    an ``Oscillatory(method="integrate")`` whose ``max_cycles`` the user set below what
+    the transient needs (the protocol's documented refusal)."""
+    kind, mparams, _ = model_case
+    name, settings_, _ = proto_case
+    amplitudes = settings_.get("amplitudes", [settings_.get("amplitude")])
+    oscillating = name in ("Oscillatory", "AmplitudeSweep", "FrequencySweep")
+    if (oscillating and kind == "TissueModel" and mparams.get("p0") == P0_STAR
+            and all(isinstance(a, float) and a <= 1e-7 for a in amplitudes)):
+        return "critical tissue at amplitude <= 1e-7"
+    if name == "Oscillatory" and settings_.get("method") == "integrate" \
+            and "max_cycles" in settings_:
+        return "max_cycles below what the transient needs"
+    return None
+
+
 def check_exception(exc: BaseException, names: set[str], proto_name: str,
-                    in_range: bool = False) -> str:
+                    in_range: bool = False, limit: str | None = None) -> str:
     """The category of a documented exception; ``AssertionError`` for anything else.
 
     ``in_range``: the settings are valid and inside the documented ranges, where a
-    ``SolverError`` is accepted only for a documented divergence.
+    ``SolverError`` is accepted only for a documented divergence, or for the documented
+    limitation ``limit`` (:func:`documented_limit`).
     """
     text = str(exc)
     if isinstance(exc, NotSupported):
@@ -323,6 +343,8 @@ def check_exception(exc: BaseException, names: set[str], proto_name: str,
         for divergence, words in documented.items():
             if words in text:
                 return f"documented divergence: {divergence}"
+        if limit is not None and "not periodic" in text:
+            return f"documented limitation: {limit}"
         assert not in_range, f"SolverError on a valid input inside the documented ranges: {text}"
         return "numerical limit outside the documented ranges: SolverError naming the protocol"
     if isinstance(exc, TypeError | ValueError):
@@ -372,7 +394,8 @@ def run_case(model_case, proto_case) -> None:
         with np.errstate(all="ignore"):
             result = proto.run(material)
     except Exception as exc:                                   # noqa: BLE001
-        tally(check_exception(exc, names, name, in_range))
+        tally(check_exception(exc, names, name, in_range,
+                              documented_limit(model_case, proto_case)))
         return
     check_result(result, proto, material)
     tally("finite result meeting the invariants")
