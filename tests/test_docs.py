@@ -62,10 +62,7 @@ def test_the_guard_check_sees_guards():
     assert "sweeps.md" in [p.name for p in CLUSTER_PAGES]
 
 
-@pytest.mark.parametrize("page", [
-    pytest.param(p, marks=pytest.mark.xfail(
-        strict=True, reason="docs/paper.md's toy run starts its local cluster unguarded"))
-    if p.name == "paper.md" else p for p in CLUSTER_PAGES], ids=[p.stem for p in CLUSTER_PAGES])
+@pytest.mark.parametrize("page", CLUSTER_PAGES, ids=[p.stem for p in CLUSTER_PAGES])
 def test_code_that_starts_a_local_cluster_is_guarded(page):
     """Copied as is into a script, code that starts local Dask workers needs the guard:
     the workers import the main module again."""

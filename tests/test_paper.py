@@ -199,3 +199,83 @@ def test_side_by_side_figures_mark_the_coinciding_continuum_curves(tmp_path, mon
         assert stress.get_legend() is None                    # distinct: drawn plainly
         colours = {line.get_color() for line in orientation.get_lines()}
         assert colours == {p0_colour(p) for p in p0s}
+
+
+# --- issue 17: the compact record, refits from it, the finite-size study -----------------
+
+def _toy_data_dir(tmp_path):
+    from rheoframe.fit.paper_data import save_data
+
+    settings = PaperSettings.quick(strain=4.0, n=21, p0s=(3.6, 4.0), rates=(1e-2, 1e-1),
+                                   startup_rate=1e-2)
+    data = _synthetic_vertex({"p0_star": 3.84, "alpha": 0.4, "beta": 2.2, "tau_p": 0.08,
+                              "C": 0.7}, 0.2, settings)
+    data["rest"] = {p: (v, 0.003) for p, (v, _) in data["rest"].items()}
+    save_data(data, settings, tmp_path / "data", {"cpu_hours": 0.5, "runs": 8})
+    return data, settings
+
+
+def test_data_files_round_trip_exactly(tmp_path):
+    from rheoframe.fit.paper_data import load_data
+
+    data, settings = _toy_data_dir(tmp_path)
+    loaded, saved, cost = load_data(tmp_path / "data")
+    assert saved == settings and cost == {"cpu_hours": 0.5, "runs": 8}
+    assert list(loaded["startup"]) == list(data["startup"])         # the fit's order
+    for kind, axis in (("startup", "strain"), ("flow", "rate")):
+        for p0, cur in data[kind].items():
+            np.testing.assert_array_equal(loaded[kind][p0][axis], cur[axis])
+            for name in ("shear_stress", "orientation_xy", "perimeter"):
+                for a, b in zip(loaded[kind][p0][name], cur[name], strict=True):
+                    np.testing.assert_array_equal(a, b)
+    assert loaded["rest"] == data["rest"] and loaded["g0"] == data["g0"]
+
+
+def test_refit_from_data_alone_and_the_finite_size_record(tmp_path):
+    """``run_paper(None, out, from_data=DIR)`` needs no store; its record in the study has the
+    issue's keys, and the misfit shares add up to the chi-square of the fit."""
+    from rheoframe.fit.finite_size import entry, plot_study, write_study
+    from rheoframe.fit.paper import run_paper
+
+    _toy_data_dir(tmp_path)
+    summary = run_paper(None, tmp_path / "out", from_data=tmp_path / "data")
+    assert summary["store"] is None and summary["cost"]["cpu_hours"] == 0.5
+    assert (tmp_path / "out" / "data" / "flow.csv").read_text() == (
+        tmp_path / "data" / "flow.csv").read_text()
+    record = entry(tmp_path / "out")
+    assert {"n_cells", "seeds", "p0", "rates", "strain", "t1_rule", "scheme", "cpu_hours",
+            "parameters", "reduced_chi2"} <= set(record)
+    assert record["t1_rule"] == "energy" and record["scheme"] == "rkc"
+    assert set(record["parameters"]) == {"p0_star", "alpha", "beta", "tau_p", "C",
+                                         "orientation_scale"}
+    fitted = json.loads((tmp_path / "out" / "parameters.json").read_text())
+    misfit = record["misfit"]
+    # the curves' residual files hold all but the rest-state points (one per p0)
+    total = fitted["reduced_chi2"] * fitted["dof"]
+    assert misfit["chi2"] + misfit["rest_states_chi2"] == pytest.approx(total, rel=1e-12)
+    assert 0 <= misfit["rest_states_chi2"] < 0.05 * total
+    for part in ("by_curve", "by_observable", "by_p0"):
+        assert sum(misfit[part].values()) == pytest.approx(1.0, abs=1e-3)
+    path = write_study([record], tmp_path / "finite_size.json")
+    assert json.loads(path.read_text())["runs"][0]["n_cells"] == 64
+    assert plot_study([record], tmp_path / "fs.png").stat().st_size > 0
+
+
+def test_paper_settings_are_checked_before_any_work(tmp_path, capsys):
+    """Issue 16 item 13: ``--orientation foo`` failed only after every vertex run."""
+    from rheoframe.cli import main
+
+    with pytest.raises(ValueError, match="orientation must be one of"):
+        PaperSettings.quick(orientation="foo")
+    with pytest.raises(TypeError, match="seeds must be an integer"):
+        PaperSettings.quick(seeds=True)
+    with pytest.raises(ValueError, match="rates = inf"):
+        PaperSettings.quick(rates=(np.inf,))
+    with pytest.raises(ValueError, match=r"grid point .*t1_rule"):
+        PaperSettings.quick(extra={"t1_rule": "sometimes"})
+    out = tmp_path / "o"
+    assert main(["paper", "--quick", "--orientation", "foo", "--out", str(out)]) == 2
+    assert "orientation must be one of" in capsys.readouterr().err
+    assert not (out / "store").exists()
+    assert main(["paper", "--from-data", str(tmp_path), "--cells", "64", "--out",
+                 str(out)]) == 2

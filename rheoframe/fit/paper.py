@@ -99,20 +99,33 @@ class PaperSettings:
         return replace(base, **changes)
 
     def __post_init__(self) -> None:
-        if int(self.cells) != self.cells or self.cells < 16:
-            raise ValueError(f"cells = {self.cells!r} must be an integer >= 16")
-        if int(self.seeds) != self.seeds or self.seeds < 1:
-            raise ValueError(f"seeds = {self.seeds!r} must be an integer >= 1")
-        if not (np.isfinite(self.strain) and self.strain > 0):
-            raise ValueError(f"strain = {self.strain!r} must be > 0")
-        if int(self.n) != self.n or self.n < 20:
-            raise ValueError(f"n = {self.n!r} must be an integer >= 20")
-        if len(self.p0s) < 2 or any(not 0 < p < 10 for p in self.p0s):
+        """Check every setting, then build every vertex run's material and protocol once
+        (:meth:`rheoframe.sweep.Sweep.validate`), so a bad setting is refused before any
+        work starts (``--orientation foo`` failed only after every vertex run finished).
+        """
+        from rheoframe.models.vertex.observables import ORIENTATIONS
+        from rheoframe.validation import Choice, Flag, Integer, Real
+
+        Integer(16)("cells", self.cells)
+        Integer(1)("seeds", self.seeds)
+        Real(0.0)("strain", self.strain)
+        Integer(20)("n", self.n)
+        if not isinstance(self.p0s, tuple | list) or len(self.p0s) < 2:
             raise ValueError(f"p0s = {self.p0s!r}: give at least 2 values in (0, 10)")
-        if not self.rates or any(not r > 0 for r in self.rates) or not self.startup_rate > 0:
-            raise ValueError("rates and startup_rate must be > 0")
-        if not 0 <= self.error_floor < 1:
-            raise ValueError(f"error_floor = {self.error_floor!r} must be in [0, 1)")
+        for p0 in self.p0s:
+            Real(0.0, 10.0)("p0", p0)
+        if not isinstance(self.rates, tuple | list) or not self.rates:
+            raise ValueError(f"rates = {self.rates!r}: give at least one rate > 0")
+        for rate in self.rates:
+            Real(0.0)("rates", rate)
+        Real(0.0)("startup_rate", self.startup_rate)
+        Choice(tuple(sorted(ORIENTATIONS)))("orientation", self.orientation)
+        Flag()("vary_time_scale", self.vary_time_scale)
+        Flag()("joint_p0_star", self.joint_p0_star)
+        Real(0.0, 1.0, closed="lower")("error_floor", self.error_floor)
+        if not isinstance(self.extra, dict):
+            raise TypeError(f"extra must be a dict of VertexModel settings, got {self.extra!r}")
+        self.sweep().validate()
 
     @property
     def all_rates(self) -> list[float]:
@@ -413,10 +426,11 @@ def plot_side_by_side(data: dict, startup: dict, flow: dict, settings: PaperSett
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
-    from ..figures import mark_coinciding
+    from ..figures import DEFAULT_DPI, mark_coinciding
 
-    rows = [("shear_stress", r"shear stress $\Sigma$"),
-            ("orientation_xy", r"orientation $\sigma_{xy}$"), ("perimeter", r"perimeter $p$")]
+    rows = [("shear_stress", r"shear stress $\Sigma$ ($k_A A_0^2$)"),
+            ("orientation_xy", r"orientation $\sigma_{xy}$ (dimensionless)"),
+            ("perimeter", r"shape index $p$ (dimensionless)")]
     paths = []
     for name, vertex, continuum, x, title in [
             ("fig2_startup.png", data["startup"], startup, "strain",
@@ -449,7 +463,8 @@ def plot_side_by_side(data: dict, startup: dict, flow: dict, settings: PaperSett
                 axes[i, 1].legend(handles=[note[0]], labels=[note[1]], loc="best",
                                   fontsize=6, frameon=False)
         for j in (0, 1):
-            axes[-1, j].set_xlabel(r"strain $\gamma$" if x == "strain" else r"rate $\dot\gamma$")
+            axes[-1, j].set_xlabel(r"strain $\gamma$ (dimensionless)" if x == "strain"
+                                   else r"shear rate $\dot\gamma$ ($k_A / \zeta$)")
             if x == "rate":
                 axes[-1, j].set_xscale("log")
         axes[0, 0].set_title(f"vertex model (N = {settings.cells}, {settings.seeds} seeds)",
@@ -459,7 +474,7 @@ def plot_side_by_side(data: dict, startup: dict, flow: dict, settings: PaperSett
         fig.suptitle(f"{title}: vertex (left) and fitted continuum (right)", fontsize=10)
         fig.tight_layout()
         path = out / name
-        fig.savefig(path, dpi=110)
+        fig.savefig(path, dpi=DEFAULT_DPI)
         plt.close(fig)
         paths.append(path)
     return paths
@@ -496,24 +511,79 @@ def table(result, rigidity: dict, settings: PaperSettings) -> str:
     return "\n".join(lines) + "\n"
 
 
-def run_paper(settings: PaperSettings, out: str | Path, *, workers: int | None = None,
-              scheduler: str | None = None, progress: bool = True,
-              retry_failed: bool = False) -> dict:
+def run_paper(settings: PaperSettings | None, out: str | Path, *,
+              workers: int | None = None, scheduler: str | None = None,
+              progress: bool = True, retry_failed: bool = False,
+              from_data: str | Path | None = None) -> dict:
     """Run the whole loop (resumable: the store under ``out/store`` keeps finished runs).
 
-    Returns a summary dict (also written to ``out/paper.json``).
-    """
-    from rheoframe.sweep import open as open_store
+    Parameters
+    ----------
+    settings : PaperSettings or None
+        What to run; ``None`` with ``from_data`` (the settings are the data's).
+    out : str or Path
+        Output directory: the store, the fit's outputs and ``data/``, the seed-averaged
+        curves (:mod:`.paper_data`) from which ``from_data`` refits.
+    workers, scheduler, progress, retry_failed
+        Of the sweep (:meth:`rheoframe.sweep.Sweep.run`).
+    from_data : str or Path, optional
+        Refit from a ``data/`` directory of an earlier run instead of running the sweep:
+        no store is needed (the committed finite-size results are such directories).
 
+    Returns
+    -------
+    dict
+        A summary (also written to ``out/paper.json``): settings, rigidity transition,
+        timings, the store's status (``None`` from data) and the runs' ``cost``.
+    """
     from .output import write_outputs
+    from .paper_data import load_data, save_data
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     clock = time.perf_counter()
-    sweep = settings.sweep()
+    if from_data is not None:
+        data, saved, cost = load_data(from_data)
+        if settings is not None and settings != saved:
+            raise ValueError(f"settings differ from those of the data in {from_data}: give "
+                             f"none (they are the data's)")
+        settings, status, t_sweep = saved, None, 0.0
+    else:
+        if settings is None:
+            raise ValueError("give settings, or from_data to refit an earlier run's data")
+        data, status, t_sweep, cost = _run_sweep(settings, out, workers, scheduler, progress,
+                                                 retry_failed)
+    save_data(data, settings, out / "data", cost)
+    rigidity = rigidity_transition(data)
+    problem, result = fit_continuum(data, settings)
+    write_outputs(problem, result, out / "fits")
+    result.save(out / "parameters.json")
+    (out / "report.txt").write_text(result.report())
+    (out / "table.md").write_text(table(result, rigidity, settings))
+    startup, flow = _continuum_curves(problem, result, data, settings)
+    plot_side_by_side(data, startup, flow, settings, out)
+    summary = {"settings": {k: (list(v) if isinstance(v, tuple) else v)
+                            for k, v in asdict(settings).items()},
+               "rigidity_transition": rigidity, "sweep_wall_s": t_sweep,
+               "total_wall_s": time.perf_counter() - clock, "store": status, "cost": cost,
+               "from_data": None if from_data is None else str(from_data)}
+    (out / "paper.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
+    return summary
+
+
+def _run_sweep(settings: PaperSettings, out: Path, workers, scheduler, progress,
+               retry_failed) -> tuple[dict, dict, float, dict]:
+    """The vertex runs through the sweep store; their seed-averaged data, the store's
+    status, the wall time and :func:`~.paper_data.sweep_cost`.
+    """
+    from rheoframe.sweep import open as open_store
+
+    from .paper_data import sweep_cost
+
+    clock = time.perf_counter()
     store_dir = out / "store"
-    sweep.run(store_dir, workers=workers, scheduler=scheduler, progress=progress,
-              retry_failed=retry_failed)
+    settings.sweep().run(store_dir, workers=workers, scheduler=scheduler, progress=progress,
+                         retry_failed=retry_failed)
     t_sweep = time.perf_counter() - clock
     store = open_store(store_dir)
     status = store.status()
@@ -527,20 +597,7 @@ def run_paper(settings: PaperSettings, out: str | Path, *, workers: int | None =
     if status["failed"]:
         print(f"rheoframe paper: {status['failed']} of {status['total']} vertex runs failed "
               f"and are left out (see 'rheoframe sweep status {store_dir}')")
-    rigidity = rigidity_transition(data)
-    problem, result = fit_continuum(data, settings)
-    write_outputs(problem, result, out / "fits")
-    result.save(out / "parameters.json")
-    (out / "report.txt").write_text(result.report())
-    (out / "table.md").write_text(table(result, rigidity, settings))
-    startup, flow = _continuum_curves(problem, result, data, settings)
-    plot_side_by_side(data, startup, flow, settings, out)
-    summary = {"settings": {k: (list(v) if isinstance(v, tuple) else v)
-                            for k, v in asdict(settings).items()},
-               "rigidity_transition": rigidity, "sweep_wall_s": t_sweep,
-               "total_wall_s": time.perf_counter() - clock, "store": status}
-    (out / "paper.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
-    return summary
+    return data, status, t_sweep, sweep_cost(store)
 
 
 # --- command line -------------------------------------------------------------------------
@@ -570,9 +627,20 @@ def _run(args: argparse.Namespace) -> int:
         changes["vary_time_scale"] = True
     if args.joint_p0_star:
         changes["joint_p0_star"] = True
-    settings = PaperSettings.quick(**changes) if args.quick else PaperSettings(**changes)
+    extra = {k: v for k, v in (("t1_rule", args.t1_rule), ("scheme", args.scheme))
+             if v is not None}
+    if extra:
+        changes["extra"] = extra
+    if args.from_data is not None:
+        if changes or args.quick:
+            raise SystemExit("rheoframe paper: --from-data refits with the data's own "
+                             "settings; give no run settings with it")
+        settings = None
+    else:
+        settings = PaperSettings.quick(**changes) if args.quick else PaperSettings(**changes)
     summary = run_paper(settings, args.out, workers=args.workers, scheduler=args.scheduler,
-                        progress=not args.no_progress, retry_failed=args.retry_failed)
+                        progress=not args.no_progress, retry_failed=args.retry_failed,
+                        from_data=args.from_data)
     print(Path(args.out, "table.md").read_text(), end="")
     print(f"vertex sweep {summary['sweep_wall_s']:.0f} s, total "
           f"{summary['total_wall_s']:.0f} s; wrote {Path(args.out) / 'parameters.json'}")
@@ -598,6 +666,12 @@ def add_subparser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--vary-time-scale", action="store_true", help="fit tau0 too")
     p.add_argument("--joint-p0-star", action="store_true",
                    help="vary p0_star with the sheared runs (default: from the rest states)")
+    p.add_argument("--t1-rule", choices=("energy", "always"),
+                   help="vertex T1 rule (default: energy; the paper's: always)")
+    p.add_argument("--scheme", choices=("rkc", "adaptive", "paper"),
+                   help="vertex time stepper (default: rkc; the paper's: paper)")
+    p.add_argument("--from-data", metavar="DIR",
+                   help="refit from the data/ directory of an earlier run (no sweep)")
     p.add_argument("--workers", type=int, help="local Dask workers (default: cores)")
     p.add_argument("--scheduler", help="Dask scheduler address tcp://HOST:PORT")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
