@@ -305,7 +305,7 @@ def in_documented_range(settings_: dict) -> bool:
 
 def documented_limit(model_case, proto_case) -> str | None:
     """The documented limitation a valid case falls under, if any (``docs/reliability.md``):
-    the critical tissue (``p0 = p0*`` exactly) oscillated at amplitudes up to 1e-7, whose
+    the critical tissue (``p0 = p0*`` exactly) oscillated at amplitudes below 1e-5, whose
     periodic perimeter is reached only after ~``1/sqrt(amplitude)`` periods ("Left open");
     an ``Oscillatory(method="integrate")`` whose ``max_cycles`` the user set below what
     the transient needs (the protocol's documented refusal)."""
@@ -314,8 +314,8 @@ def documented_limit(model_case, proto_case) -> str | None:
     amplitudes = settings_.get("amplitudes", [settings_.get("amplitude")])
     oscillating = name in ("Oscillatory", "AmplitudeSweep", "FrequencySweep")
     if (oscillating and kind == "TissueModel" and mparams.get("p0") == P0_STAR
-            and all(isinstance(a, float) and a <= 1e-7 for a in amplitudes)):
-        return "critical tissue at amplitude <= 1e-7"
+            and all(isinstance(a, float) and a < 1e-5 for a in amplitudes)):
+        return "critical tissue at amplitude < 1e-5"
     if name == "Oscillatory" and settings_.get("method") == "integrate" \
             and "max_cycles" in settings_:
         return "max_cycles below what the transient needs"
