@@ -542,15 +542,16 @@ def run_paper(settings: PaperSettings | None, out: str | Path, *,
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     clock = time.perf_counter()
+    status: dict | None = None
     if from_data is not None:
         data, saved, cost = load_data(from_data)
         if settings is not None and settings != saved:
             raise ValueError(f"settings differ from those of the data in {from_data}: give "
                              f"none (they are the data's)")
-        settings, status, t_sweep = saved, None, 0.0
+        settings, t_sweep = saved, 0.0
+    elif settings is None:
+        raise ValueError("give settings, or from_data to refit an earlier run's data")
     else:
-        if settings is None:
-            raise ValueError("give settings, or from_data to refit an earlier run's data")
         data, status, t_sweep, cost = _run_sweep(settings, out, workers, scheduler, progress,
                                                  retry_failed)
     save_data(data, settings, out / "data", cost)

@@ -22,8 +22,12 @@ from __future__ import annotations
 import json
 from dataclasses import asdict
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .paper import PaperSettings
 
 __all__ = ["OBSERVABLES", "save_data", "load_data", "sweep_cost"]
 
@@ -119,7 +123,7 @@ def _curves(frame, axis: str) -> dict:
     return out
 
 
-def load_data(directory: str | Path) -> tuple[dict, object, dict]:
+def load_data(directory: str | Path) -> tuple[dict, PaperSettings, dict]:
     """Read what :func:`save_data` wrote.
 
     Returns
