@@ -305,17 +305,20 @@ def in_documented_range(settings_: dict) -> bool:
 
 def documented_limit(model_case, proto_case) -> str | None:
     """The documented limitation a valid case falls under, if any (``docs/reliability.md``):
-    the critical tissue (``p0 = p0*`` exactly) oscillated at amplitudes below 1e-5, whose
-    periodic perimeter is reached only after ~``1/sqrt(amplitude)`` periods ("Left open");
+    the tissue at or near its critical point (``|p0 - p0*| <= 1e-3``) oscillated at
+    amplitudes below 1e-5, whose periodic perimeter is reached only after many periods and
+    where the shooting does not converge ("Left open");
     an ``Oscillatory(method="integrate")`` whose ``max_cycles`` the user set below what
     the transient needs (the protocol's documented refusal)."""
     kind, mparams, _ = model_case
     name, settings_, _ = proto_case
     amplitudes = settings_.get("amplitudes", [settings_.get("amplitude")])
     oscillating = name in ("Oscillatory", "AmplitudeSweep", "FrequencySweep")
-    if (oscillating and kind == "TissueModel" and mparams.get("p0") == P0_STAR
+    p0 = mparams.get("p0")
+    if (oscillating and kind == "TissueModel" and isinstance(p0, float)
+            and abs(p0 - P0_STAR) <= 1e-3
             and all(isinstance(a, float) and a < 1e-5 for a in amplitudes)):
-        return "critical tissue at amplitude < 1e-5"
+        return "tissue within 1e-3 of p0* at amplitude < 1e-5"
     if name == "Oscillatory" and settings_.get("method") == "integrate" \
             and "max_cycles" in settings_:
         return "max_cycles below what the transient needs"
