@@ -312,12 +312,13 @@ def documented_limit(model_case, proto_case) -> str | None:
     the transient needs (the protocol's documented refusal)."""
     kind, mparams, _ = model_case
     name, settings_, _ = proto_case
+    # a sweep fails with any one of its amplitudes
     amplitudes = settings_.get("amplitudes", [settings_.get("amplitude")])
     oscillating = name in ("Oscillatory", "AmplitudeSweep", "FrequencySweep")
     p0 = mparams.get("p0")
     if (oscillating and kind == "TissueModel" and isinstance(p0, float)
             and abs(p0 - P0_STAR) <= 1e-3
-            and all(isinstance(a, float) and a < 1e-5 for a in amplitudes)):
+            and any(isinstance(a, float) and a < 1e-5 for a in amplitudes)):
         return "tissue within 1e-3 of p0* at amplitude < 1e-5"
     if name == "Oscillatory" and settings_.get("method") == "integrate" \
             and "max_cycles" in settings_:
