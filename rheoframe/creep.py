@@ -255,6 +255,10 @@ class _Reduced:
         g0 = self._g(x, rate)
         f0 = self._f(x, rate)
         dg_drate = (self._g(x, rate + dr) - g0) / dr
+        if not (np.isfinite(dg_drate) and dg_drate != 0):
+            raise CreepError(f"{self.who}: no shear rate keeps the stress constant at "
+                             f"t = {t:.6g} (strain {y[m]:.6g}): the rate no longer moves "
+                             f"d Sigma_xy / dt, the constraint is singular")
         df_drate = (self._f(x, rate + dr) - f0) / dr
         grad = np.empty(m)
         for i in range(m):
