@@ -86,7 +86,7 @@ def replay(owner, name: str, run):
 
 def layers(model) -> dict:
     """The call at each layer, innermost first, with the arguments the public call passes."""
-    from rheoframe.bind import bind
+    from rheoframe.solving.bind import bind
 
     protocol = startup()
     protocol.run(model)                                   # compile, fill the memos

@@ -65,7 +65,7 @@ import numpy as np
 import scipy
 
 import rheoframe as rf
-from rheoframe.bind import bind
+from rheoframe.solving.bind import bind
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (after selecting the backend)

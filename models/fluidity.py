@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from rheoframe.fields import Parameter, Scalar, SymmetricTensor
-from rheoframe.model import ConstitutiveModel
+from rheoframe.constitutive.fields import Parameter, Scalar, SymmetricTensor
+from rheoframe.constitutive.model import ConstitutiveModel
 
 __all__ = ["FluidityMaxwell", "fluidity_drive"]
 

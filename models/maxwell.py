@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from rheoframe.fields import Parameter, SymmetricTensor
+from rheoframe.constitutive.fields import Parameter, SymmetricTensor
+from rheoframe.constitutive.model import ConstitutiveModel
 from rheoframe.flow import Flow
-from rheoframe.model import ConstitutiveModel
 
 __all__ = ["Maxwell"]
 

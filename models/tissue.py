@@ -15,9 +15,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from rheoframe.fields import Parameter, Scalar, SymmetricTensor
-from rheoframe.model import ConstitutiveModel
-from rheoframe.tensor import deviator, double_dot, positive_definite
+from rheoframe.constitutive.fields import Parameter, Scalar, SymmetricTensor
+from rheoframe.constitutive.model import ConstitutiveModel
+from rheoframe.constitutive.tensor import deviator, double_dot, positive_definite
 
 from .fluidity import _steady_extension, _steady_orientation, fluidity_drive
 

@@ -6,7 +6,7 @@ Every protocol is a frozen dataclass that subclasses :class:`Protocol`:
   :mod:`rheoframe.validation`) when the protocol is made, so a bad setting fails at once
   with a ``TypeError``/``ValueError`` naming it and its allowed range;
 - ``run(material, **options)`` drives a :class:`~rheoframe.material.Material` and returns a
-  :class:`~rheoframe.response.Result`; ``options`` go to ``material.respond``;
+  :class:`~rheoframe.analysis.response.Result`; ``options`` go to ``material.respond``;
 - ``to_dict()`` gives plain data (``{"name": "Startup", "rate": 0.001, ...}``) and
   :meth:`Protocol.from_dict` rebuilds the protocol from it, looked up by name in the
   registry (:func:`get`, :func:`registry`), so sweep and fit spec files can name protocols.

@@ -8,8 +8,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rheoframe.analysis.response import Response
 from rheoframe.flow import Flow, FlowHistory
-from rheoframe.response import Response
 from rheoframe.validation import Real
 
 from .base import Protocol, check_duration, check_material
@@ -45,7 +45,7 @@ class Cessation(Protocol):
 
     Notes
     -----
-    :meth:`run` returns one :class:`~rheoframe.response.Response` of the relaxation:
+    :meth:`run` returns one :class:`~rheoframe.analysis.response.Response` of the relaxation:
     ``time`` and ``strain`` are measured from the stop (the strain stays 0), and
     ``info["before_stop"]`` holds the state at the stop: ``rate``, ``strain``
     (``None`` for the steady state), ``method`` (``"startup"`` or the steady state's method),

@@ -6,9 +6,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rheoframe.analysis.response import Response
 from rheoframe.flow import ShearStress
 from rheoframe.material import NotSupported
-from rheoframe.response import Response
 from rheoframe.validation import Real
 
 from .base import Protocol, check_material
@@ -22,7 +22,7 @@ class Creep(Protocol):
     """Stress-controlled simple shear, ``Sigma_xy(t) = stress`` for ``t > 0`` from rest.
 
     The material is asked for ``respond(ShearStress(stress), times)``: the shear rate is the
-    unknown that holds the stress (continuum models: :func:`rheoframe.creep.creep`); at
+    unknown that holds the stress (continuum models: :func:`rheoframe.solving.creep.creep`); at
     ``t = 0+`` the material takes the exact instantaneous step strain ``g0`` that raises the
     stress to ``stress``, then creeps.  Materials with ``capabilities.stress_control`` only.
 
@@ -42,7 +42,7 @@ class Creep(Protocol):
 
     Notes
     -----
-    :meth:`run` returns a :class:`~rheoframe.response.Response` with ``strain`` the total
+    :meth:`run` returns a :class:`~rheoframe.analysis.response.Response` with ``strain`` the total
     strain ``gamma(t)`` (jump included), the output columns ``rate`` (``gd(t)``, 1/time) and
     ``compliance`` (``J(t) = gamma(t) / S0``, 1/stress), also ``response.rate`` and
     ``response.compliance``, and in ``info`` ``"step_strain"`` (``g0``),
@@ -86,7 +86,7 @@ class Creep(Protocol):
     def run(self, material, **options) -> Response:
         """Creep of ``material``; ``options`` go to ``material.respond`` (continuum models:
         ``solver``, whose method (a :class:`~rheoframe.solvers.Scipy` one) or ``rtol`` set
-        the integration: :func:`rheoframe.creep.respond_to_stress`).
+        the integration: :func:`rheoframe.solving.creep.respond_to_stress`).
 
         Raises
         ------

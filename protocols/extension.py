@@ -19,8 +19,8 @@ from typing import ClassVar
 
 import numpy as np
 
+from rheoframe.analysis.response import FlowCurveResponse, Response
 from rheoframe.flow import Flow
-from rheoframe.response import FlowCurveResponse, Response
 from rheoframe.solvers import SolverError
 from rheoframe.validation import Integer, Real
 

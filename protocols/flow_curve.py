@@ -7,7 +7,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from rheoframe.response import FlowCurveResponse
+from rheoframe.analysis.response import FlowCurveResponse
 from rheoframe.validation import RealArray
 
 from .base import Protocol, check_material

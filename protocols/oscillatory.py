@@ -6,7 +6,7 @@ shooting on the one-period map (finite-difference monodromy matrix), which costs
 dozen periods however slowly the transient decays (strain-driven fluidity relaxes over a
 strain of order one, i.e. ``~1/(4 g0)`` periods); it is then verified by integrating two
 more periods and reporting their difference.  The last period is analysed by
-:func:`rheoframe.laos.analyse_oscillation`.
+:func:`rheoframe.analysis.laos.analyse_oscillation`.
 """
 
 from __future__ import annotations
@@ -17,9 +17,9 @@ from typing import Any
 
 import numpy as np
 
+from rheoframe.analysis.response import Response, Result
+from rheoframe.constitutive.layout import StateLayout
 from rheoframe.flow import Flow
-from rheoframe.layout import StateLayout
-from rheoframe.response import Response, Result
 from rheoframe.solvers import Rosenbrock, SolverError
 from rheoframe.validation import Choice, Integer, Real, RealArray
 
@@ -33,7 +33,7 @@ _SHOOTING_SOLVER = Rosenbrock(rtol=1e-10)
 
 
 def _analysis_class():
-    from rheoframe.laos import OscillationAnalysis
+    from rheoframe.analysis.laos import OscillationAnalysis
 
     return OscillationAnalysis
 
@@ -312,7 +312,7 @@ class Oscillatory(Protocol):
     def _result(self, response: Response, change: float, periods: int,
                 window: slice = slice(None)) -> OscillatoryResult:
         """Analyse ``response[window]`` (the last period) and record the protocol."""
-        from rheoframe.laos import analyse_oscillation
+        from rheoframe.analysis.laos import analyse_oscillation
 
         analysis = analyse_oscillation(response.time[window], response.strain[window],
                                        response.shear_stress[window],

@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rheoframe.analysis.response import Response
 from rheoframe.flow import Flow
-from rheoframe.response import Response
 from rheoframe.validation import Flag, Integer, Real
 
 from .base import Protocol, check_duration, check_material

@@ -8,9 +8,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rheoframe.analysis.response import Response
 from rheoframe.flow import Flow, FlowHistory
 from rheoframe.material import NotSupported
-from rheoframe.response import Response
 from rheoframe.validation import Choice, Integer, Real
 
 from .base import Protocol, check_material
@@ -103,7 +103,7 @@ class StepStrain(Protocol):
 
     The step is instantaneous by default: the exact ``rate -> inf`` limit of a ramp, from
     ``material.instantaneous_step`` (materials with ``capabilities.instantaneous_step``:
-    continuum models, :func:`rheoframe.step.instantaneous_step`).  With ``ramp_time`` it is
+    continuum models, :func:`rheoframe.solving.step.instantaneous_step`).  With ``ramp_time`` it is
     a finite ramp at rate ``amplitude / ramp_time`` (any material).  The material then
     relaxes with no flow (``Flow.simple_shear(0.0)``).
 
@@ -125,7 +125,7 @@ class StepStrain(Protocol):
 
     Notes
     -----
-    :meth:`run` returns the relaxation phase as a :class:`~rheoframe.response.Response`:
+    :meth:`run` returns the relaxation phase as a :class:`~rheoframe.analysis.response.Response`:
     ``time`` from the end of the step (ramp), ``strain`` the held ``g0``, the output column
     ``relaxation_modulus`` (``G(t, g0) = Sigma_xy(t) / g0``, stress units; also
     ``response.relaxation_modulus`` and :meth:`relaxation_modulus`), and in ``info``

@@ -15,14 +15,14 @@ from __future__ import annotations
 
 import importlib
 
-from ._version import __version__ as __version__
-from .events import Crossing
-from .fields import Parameter, Scalar, SymmetricTensor
-from .flow import Flow, FlowHistory, ShearStress
-from .material import Capabilities, Material, NotSupported, SteadyState
-from .model import ConstitutiveModel
-from .response import FlowCurveResponse, Response, Result, ResultFileError, load
-from .solvers import Event, Odeint, Rosenbrock, Scipy, Solver, SolverError
+from rheoframe._version import __version__ as __version__
+from rheoframe.analysis.response import FlowCurveResponse, Response, Result, ResultFileError, load
+from rheoframe.constitutive.fields import Parameter, Scalar, SymmetricTensor
+from rheoframe.constitutive.model import ConstitutiveModel
+from rheoframe.flow import Flow, FlowHistory, ShearStress
+from rheoframe.material import Capabilities, Material, NotSupported, SteadyState
+from rheoframe.solvers import Event, Odeint, Rosenbrock, Scipy, Solver, SolverError
+from rheoframe.solving.events import Crossing
 
 #: Subpackages loaded on first attribute access.
 _LAZY = ("models", "protocols", "fit", "sweep")

@@ -14,7 +14,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from .validation import real
+from rheoframe.validation import real
 
 __all__ = ["Loading", "Flow", "FlowHistory", "ShearStress"]
 
@@ -32,7 +32,7 @@ class Loading(ABC):
     (the 2x2 velocity-gradient pattern it acts along), ``kind`` (a name) and ``to_dict()``
     (plain data for result metadata).  A material's ``respond`` takes any loading its
     ``capabilities`` allow; continuum models pick the driver by the loading's type
-    (:data:`rheoframe.drive.DRIVERS`).
+    (:data:`rheoframe.solving.drive.DRIVERS`).
     """
 
     control: ClassVar[str]

@@ -1,8 +1,8 @@
 """The one interface every protocol meets: a material answers a deformation history.
 
 A *material* is anything with ``respond(loading, times) -> Response``: the continuum
-:class:`~rheoframe.model.ConstitutiveModel` subclasses answer by integrating their evolution
-law, the vertex model by simulation.  What else a material can do it *declares*, in
+:class:`~rheoframe.constitutive.model.ConstitutiveModel` subclasses answer by integrating their
+evolution law, the vertex model by simulation.  What else a material can do it *declares*, in
 :attr:`Material.capabilities`, and offers through methods with defaults here:
 
 - flags in :class:`Capabilities`: ``restart`` (``respond(flow, times, initial=state)``, so
@@ -23,8 +23,8 @@ from typing import ClassVar
 
 import numpy as np
 
-from .flow import SIMPLE_SHEAR, Flow
-from .response import Response
+from rheoframe.analysis.response import Response
+from rheoframe.flow import SIMPLE_SHEAR, Flow
 
 __all__ = ["Material", "SteadyState", "Capabilities", "NotSupported"]
 

@@ -5,15 +5,16 @@ A :class:`BoundedMemo` maps a hashable key to a computed value and keeps at most
 object, so what is remembered, and how much, is visible and can be cleared.  These are all
 the in-process memos of the core (the code cache on disk is :mod:`rheoframe.cache`):
 
-- ``rheoframe.codegen._MEMO`` (:data:`~rheoframe.codegen.MEMO_SIZE` = 64 entries): key
+- ``rheoframe.constitutive.codegen._MEMO``
+  (:data:`~rheoframe.constitutive.codegen.MEMO_SIZE` = 64 entries): key
   ``(model class, flow name, flow shape, clock, pruned set, waveform)``, value the
   ``CompiledSystem`` and the ``Bindings`` its cache key was computed through (used only
   while ``Bindings.unchanged()``).
-- :data:`rheoframe.bind.REST_STATES` (256): key the model (immutable; hashes by class and
+- :data:`rheoframe.solving.bind.REST_STATES` (256): key the model (immutable; hashes by class and
   parameter values), value its validated rest state.
-- :data:`rheoframe.bind.LAYOUTS` (512): key ``(model class, CompiledSystem.key)``, value the
+- :data:`rheoframe.solving.bind.LAYOUTS` (512): key ``(model class, CompiledSystem.key)``, value the
   ``StateLayout``.
-- :data:`rheoframe.step.STEP_SYSTEMS` (64): key ``(model class, flow shape)``, value the
+- :data:`rheoframe.solving.step.STEP_SYSTEMS` (64): key ``(model class, flow shape)``, value the
   ``StepSystem`` (the instantaneous-step limit).
 
 None of them changes a number: each holds what would be computed again, from the same

@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 
 import rheoframe as rf
-from rheoframe import cache, codegen
+from rheoframe import cache
 from rheoframe.cache import eviction, keys
+from rheoframe.constitutive import codegen
 from rheoframe.models import Maxwell
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -24,8 +25,8 @@ ROOT = Path(__file__).resolve().parents[1]
 HEADER = """\
 import numpy as np
 import rheoframe as rf
-from rheoframe.fields import Parameter, Scalar
-from rheoframe.model import ConstitutiveModel
+from rheoframe.constitutive.fields import Parameter, Scalar
+from rheoframe.constitutive.model import ConstitutiveModel
 """
 MODEL = """
 class Relax(ConstitutiveModel):
@@ -177,24 +178,26 @@ def test_key_is_the_same_in_every_process(user_dir):
 
 def test_the_generator_is_the_code_writers_and_what_they_import():
     generator = set(keys.source_modules(*keys.GENERATOR))
-    assert {"rheoframe.codegen", "rheoframe.derive", "rheoframe.solvers.rosenbrock",
-            "rheoframe.solvers.signatures", "rheoframe.tensor", "rheoframe.fields",
-            "rheoframe.unknowns"} <= generator
+    assert {"rheoframe.constitutive.codegen", "rheoframe.constitutive.derive",
+            "rheoframe.solvers.rosenbrock", "rheoframe.solvers.signatures",
+            "rheoframe.constitutive.tensor", "rheoframe.constitutive.fields",
+            "rheoframe.constitutive.unknowns"} <= generator
     tissue = set(keys.source_modules("rheoframe.models.tissue"))
-    assert {"rheoframe.models.tissue", "rheoframe.models.fluidity", "rheoframe.model",
-            "rheoframe.tensor"} <= tissue
+    assert {"rheoframe.models.tissue", "rheoframe.models.fluidity", "rheoframe.constitutive.model",
+            "rheoframe.constitutive.tensor"} <= tissue
     for modules in (generator, tissue):
         assert not [m for m in modules if m.startswith(("rheoframe.fit", "rheoframe.sweep",
                                                          "rheoframe.protocols",
                                                          "rheoframe.cache",
-                                                         "rheoframe.figures", "rheoframe.cli",
+                                                         "rheoframe.apps.figures",
+                                                         "rheoframe.apps.cli",
                                                          "rheoframe.models.vertex"))]
     assert "rheoframe.models.fluidity" not in keys.source_modules("rheoframe.models.maxwell")
 
 
 def test_every_module_the_key_reads_has_a_source_file():
     """An import the search cannot resolve would be a module silently left out."""
-    for root in (*keys.GENERATOR, "rheoframe.models.tissue", "rheoframe.model"):
+    for root in (*keys.GENERATOR, "rheoframe.models.tissue", "rheoframe.constitutive.model"):
         for name in keys.source_modules(root):
             assert keys._source_file(name) is not None and keys._source_file(name).is_file()
 
@@ -218,11 +221,11 @@ def _clear_source_memos():
 
 
 @pytest.mark.parametrize(("module", "tissue", "maxwell"), [
-    ("rheoframe.tensor", True, True),               # derive's tensor algebra, tissue helpers
+    ("rheoframe.constitutive.tensor", True, True),  # derive's tensor algebra, tissue helpers
     ("rheoframe.models.fluidity", True, False),     # a helper only the tissue model calls
     ("rheoframe.solvers.rosenbrock", True, True),   # the solver template
-    ("rheoframe.codegen", True, True),
-    ("rheoframe.model", True, True),                # the base class
+    ("rheoframe.constitutive.codegen", True, True),
+    ("rheoframe.constitutive.model", True, True),                # the base class
     ("rheoframe.fit.grid", False, False),           # no generated code depends on these
     ("rheoframe.protocols.startup", False, False),
     ("rheoframe.sweep.task", False, False),
@@ -394,7 +397,7 @@ def test_the_key_is_computed_once_per_class_and_flow_not_per_model(monkeypatch):
     computed, asked = _fake_modules(monkeypatch)
     flow = rf.Flow.simple_shear(1.0)
     state = {"orientation": np.zeros((2, 2))}
-    from rheoframe.bind import system_for
+    from rheoframe.solving.bind import system_for
 
     first = system_for(Maxwell(modulus=3.0), flow, state)
     for k in range(5):

@@ -7,7 +7,8 @@ from pathlib import Path
 import pytest
 
 import rheoframe
-from rheoframe import cache, cli
+from rheoframe import cache
+from rheoframe.apps import cli
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -109,18 +110,18 @@ def test_every_command_is_registered_by_its_plug_in():
 def test_the_core_imports_no_plug_in():
     """``--help``, ``--version`` and ``cache info`` import neither the other plug-ins nor
     matplotlib, and the library's modules never import the CLI or a plug-in command."""
-    code = ("import sys; from rheoframe import cli\n"
+    code = ("import sys; from rheoframe.apps import cli\n"
             "for args in (['--version'], ['--help'], ['cache', 'info']):\n"
             "    try:\n        cli.main(args)\n    except SystemExit:\n        pass\n"
-            "print(sorted(m for m in sys.modules if m in ('rheoframe.figures', "
-            "'rheoframe.models.vertex.cli', 'matplotlib', 'rheoframe.cache_cli')))\n")
+            "print(sorted(m for m in sys.modules if m in ('rheoframe.apps.figures', "
+            "'rheoframe.models.vertex.cli', 'matplotlib', 'rheoframe.apps.cache_cli')))\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, timeout=300)
-    assert out.stdout.strip().splitlines()[-1] == "['rheoframe.cache_cli']"
+    assert out.stdout.strip().splitlines()[-1] == "['rheoframe.apps.cache_cli']"
     for path in (ROOT / "rheoframe").rglob("*.py"):
         if path.name not in ("cli.py", "cache_cli.py"):
             text = path.read_text()
-            assert "rheoframe.cli" not in text and "from .cli" not in text, path
+            assert "rheoframe.apps.cli" not in text and "from .cli" not in text, path
 
 
 # --- issue 16 items 15, 18, 21 -----------------------------------------------------------------

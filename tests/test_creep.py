@@ -14,12 +14,12 @@ import pytest
 from scipy.optimize import brentq
 
 import rheoframe as rf
-from rheoframe.creep import CreepError, creep, step_for_stress
-from rheoframe.fields import Parameter, SymmetricTensor
-from rheoframe.model import ConstitutiveModel
+from rheoframe.constitutive.fields import Parameter, SymmetricTensor
+from rheoframe.constitutive.model import ConstitutiveModel
+from rheoframe.constitutive.tensor import double_dot
 from rheoframe.models import FluidityMaxwell, Maxwell, TissueModel
-from rheoframe.step import instantaneous_step
-from rheoframe.tensor import double_dot
+from rheoframe.solving.creep import CreepError, creep, step_for_stress
+from rheoframe.solving.step import instantaneous_step
 
 MODELS = [Maxwell(), FluidityMaxwell(), TissueModel(p0=3.7), TissueModel(p0=4.0)]
 IDS = ["Maxwell", "FluidityMaxwell", "Tissue3.7", "Tissue4.0"]
@@ -290,8 +290,8 @@ def test_long_creep_at_the_issue_stress():
 def test_holding_drift_by_hand_matches_the_compiled_system():
     """The hand-written drift of :func:`holding_drift` is the compiled ``stress_rate`` (so
     the test below decides holdability independently of the creep driver)."""
-    from rheoframe.bind import bind
     from rheoframe.flow import Flow
+    from rheoframe.solving.bind import bind
 
     for p0, stress in [(3.85, 1.0), (4.0, 5.7), (3.95, 0.3)]:
         m = TissueModel(p0=p0)

@@ -8,8 +8,8 @@ import pytest
 import sympy as sp
 
 import rheoframe as rf
-from rheoframe.codegen import compiled_system
-from rheoframe.derive import RATE, SIGNED_RATE, derive
+from rheoframe.constitutive.codegen import compiled_system
+from rheoframe.constitutive.derive import RATE, SIGNED_RATE, derive
 from rheoframe.models import FluidityMaxwell, Maxwell, TissueModel
 
 SHEAR = rf.Flow.simple_shear(1.0)

@@ -15,7 +15,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import rheoframe as rf
-from rheoframe.derive import RATE, SIGNED_RATE, derive
+from rheoframe.constitutive.derive import RATE, SIGNED_RATE, derive
 from rheoframe.material import Material
 from rheoframe.models import FluidityMaxwell, Maxwell, TissueModel
 from rheoframe.protocols import ExtensionalFlowCurve, PlanarExtension
@@ -144,7 +144,7 @@ def test_huge_hencky_strain_is_not_damped_to_zero(model):
 def test_stretching_flows_bound_the_step():
     """Planar extension at rate e: no step longer than MAX_STRETCH / e, under every solver;
     simple shear is left alone."""
-    from rheoframe.integrate import MAX_STRETCH
+    from rheoframe.solving.integrate import MAX_STRETCH
 
     assert rf.Flow.planar_extension(-0.3).stretch_rate() == pytest.approx(0.3)
     assert rf.Flow.simple_shear(5.0).stretch_rate() == 0.0

@@ -9,9 +9,9 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import rgb_to_hsv, to_rgb
 
 import rheoframe as rf
-from rheoframe import figures, palette
-from rheoframe.cli import main
-from rheoframe.figures import figure_data, protocol_data
+from rheoframe.apps import figures, palette
+from rheoframe.apps.cli import main
+from rheoframe.apps.figures import figure_data, protocol_data
 
 
 @pytest.mark.slow
@@ -140,7 +140,7 @@ def test_one_continuous_colour_map_through_the_papers_colours():
 
 
 def test_figures_and_paper_use_the_same_colours():
-    from rheoframe.fit import paper
+    from rheoframe.apps import paper
 
     for p0 in (*palette.PAPER_P0, 3.62, 3.47, 4.3):
         assert paper.p0_colour(p0) == figures.p0_colour(p0) == palette.p0_colour(p0)
@@ -199,7 +199,7 @@ def test_a_warm_figures_process_does_no_sympy_work(tmp_path):
     import sys
 
     assert main(["figures", "--out", str(tmp_path / "first"), "--n", "101"]) == 0
-    code = ("import sys\nfrom rheoframe.cli import main\n"
+    code = ("import sys\nfrom rheoframe.apps.cli import main\n"
             f"main(['figures', '--out', {str(tmp_path / 'out')!r}, '--n', '101'])\n"
             "print('sympy' in sys.modules)\n")
     env = {"RHEOFRAME_CACHE_DIR": os.environ["RHEOFRAME_CACHE_DIR"], "PATH": "/usr/bin:/bin",

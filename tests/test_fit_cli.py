@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 import rheoframe as rf
-from rheoframe.cli import main
+from rheoframe.apps.cli import main
 from rheoframe.fit import result_columns
 
 TRUE = {"p0_star": 3.83, "alpha": 0.4, "beta": 1.8, "tau_p": 0.15}

@@ -8,8 +8,7 @@ from matplotlib.figure import Figure
 from PIL import Image
 
 import rheoframe.fit as rff
-from rheoframe.figures import DEFAULT_DPI
-from rheoframe.fit.output import write_outputs
+from rheoframe.fit.output import DEFAULT_DPI, write_outputs
 
 FIGURE_SIZE = (4.6, 4.4)     # inches per observed column, the paper panels' width
 

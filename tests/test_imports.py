@@ -1,7 +1,8 @@
 """The layers by their imports, read from the source (AST): no import circle in the core at any
 level (function bodies included; ``if TYPE_CHECKING:`` blocks excluded), no circle of
-module-level imports anywhere, and no module-level import of the plug-ins (``models/``,
-``protocols/``) from the library except by the applications that are still inside it."""
+module-level imports anywhere, no module-level import of the plug-ins (``models/``,
+``protocols/``) from the core, and no import of the applications (``rheoframe.apps``) from the
+core or the plug-ins at any level."""
 
 import ast
 from pathlib import Path
@@ -16,9 +17,12 @@ PLUG_INS = ("rheoframe.models", "rheoframe.protocols")
 #: Subpackages whose methods import their own drivers back (``Sweep.run`` -> ``sweep.run``,
 #: ``FitResult.plot`` -> ``fit.output``): outside the core circle check.
 NOT_CORE = ("rheoframe.fit", "rheoframe.sweep")
-#: Applications that still import plug-ins at module level (issue 19, items 3 and 6, move
-#: them out or make the protocols declare what the fit needs); nothing may join them.
-APPLICATIONS = {"rheoframe.figures", "rheoframe.fit.grid"}
+#: The applications: they may import anything; nothing imports them (the CLI names its
+#: sub-commands' modules as strings).
+APPS = "rheoframe.apps"
+#: Core modules that still import plug-ins at module level (issue 19, item 3: the protocols
+#: declare what the fit needs); nothing may join them.
+STILL_IMPORTING_PLUG_INS = {"rheoframe.fit.grid"}
 
 
 def _modules() -> dict[str, Path]:
@@ -115,11 +119,13 @@ def circles(modules, module_level_only: bool) -> list[list[str]]:
 
 
 def test_the_reader_sees_the_modules_and_their_imports():
-    assert {"rheoframe.model", "rheoframe.creep", "rheoframe.models.tissue",
+    assert {"rheoframe.constitutive.model", "rheoframe.solving.creep", "rheoframe.models.tissue",
             "rheoframe.protocols.base", "rheoframe.models.vertex.rkc"} <= set(MODULES)
-    assert ("rheoframe.drive", False) in imports("rheoframe.model")         # in respond()
-    assert ("rheoframe.flow", True) in imports("rheoframe.model")
-    assert not any(t == "rheoframe.model" for t, _ in imports("rheoframe.creep"))
+    # in respond():
+    assert ("rheoframe.solving.drive", False) in imports("rheoframe.constitutive.model")
+    assert ("rheoframe.flow", True) in imports("rheoframe.constitutive.model")
+    assert not any(t == "rheoframe.constitutive.model"
+                   for t, _ in imports("rheoframe.solving.creep"))
 
 
 def test_the_reader_finds_a_circle(monkeypatch):
@@ -134,7 +140,7 @@ def test_the_reader_finds_a_circle(monkeypatch):
 
 
 def test_no_import_circle_in_the_core_at_any_level():
-    core = [m for m in MODULES if not m.startswith((*PLUG_INS, *NOT_CORE))]
+    core = [m for m in MODULES if not m.startswith((*PLUG_INS, *NOT_CORE, APPS))]
     assert circles(core, module_level_only=False) == []
 
 
@@ -142,7 +148,21 @@ def test_no_module_level_import_circle_anywhere():
     assert circles(list(MODULES), module_level_only=True) == []
 
 
-@pytest.mark.parametrize("module", sorted(m for m in MODULES if not m.startswith(PLUG_INS)))
-def test_the_library_imports_no_plug_in_at_module_level(module):
+@pytest.mark.parametrize("module", sorted(m for m in MODULES
+                                            if not m.startswith((*PLUG_INS, APPS))))
+def test_the_core_imports_no_plug_in_at_module_level(module):
     plug_ins = sorted({t for t, top in imports(module) if top and t.startswith(PLUG_INS)})
-    assert (plug_ins != []) == (module in APPLICATIONS), plug_ins
+    assert (plug_ins != []) == (module in STILL_IMPORTING_PLUG_INS), plug_ins
+
+
+@pytest.mark.parametrize("module", sorted(m for m in MODULES if not m.startswith(APPS)))
+def test_nothing_outside_the_applications_imports_them(module):
+    assert [t for t, _ in imports(module) if t.startswith(APPS)] == []
+
+
+def test_the_applications_are_where_they_belong():
+    """The modules that make figures, run the paper's loop and parse the command line."""
+    assert {"rheoframe.apps.cli", "rheoframe.apps.figures", "rheoframe.apps.paper",
+            "rheoframe.apps.fit_cli", "rheoframe.apps.sweep_cli",
+            "rheoframe.apps.cache_cli"} <= set(MODULES)
+    assert ("rheoframe.models", True) in imports("rheoframe.apps.figures")

@@ -119,8 +119,8 @@ def test_unknown_respond_options_are_refused():
 
 
 def test_every_loading_has_a_driver_and_a_non_loading_is_a_type_error():
-    from rheoframe.drive import DRIVERS, driver_for
     from rheoframe.flow import Loading
+    from rheoframe.solving.drive import DRIVERS, driver_for
 
     for cls in DRIVERS:
         assert issubclass(cls, Loading) and cls.control in ("rate", "stress")

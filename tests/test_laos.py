@@ -1,4 +1,4 @@
-"""Tests of rheoframe.laos: synthetic oscillations with known harmonics.
+"""Tests of rheoframe.analysis.laos: synthetic oscillations with known harmonics.
 
 Unless stated otherwise, "to 1e-10" means relative to the first-harmonic modulus
 ``|G'_1 + i G''_1|`` (or the corresponding viscosity ``/ w``).
@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.polynomial import chebyshev
 
-from rheoframe.laos import OscillationAnalysis, analyse_oscillation
+from rheoframe.analysis.laos import OscillationAnalysis, analyse_oscillation
 
 TOL = 1e-10
 

@@ -6,12 +6,12 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import rheoframe as rf
-from rheoframe.bind import LAYOUTS, REST_STATES, layout_for, system_for
-from rheoframe.integrate import check_times
-from rheoframe.layout import StateLayout
+from rheoframe.constitutive.layout import StateLayout
+from rheoframe.constitutive.unknowns import Variable
 from rheoframe.memo import BoundedMemo
 from rheoframe.models import Maxwell, TissueModel
-from rheoframe.unknowns import Variable
+from rheoframe.solving.bind import LAYOUTS, REST_STATES, layout_for, system_for
+from rheoframe.solving.integrate import check_times
 
 finite = st.floats(-1e6, 1e6, allow_nan=False)
 
@@ -96,7 +96,7 @@ def test_a_peek_marks_an_entry_as_recently_used():
 
 
 def test_the_step_system_memo_is_bounded_and_keyed_by_class_and_shape():
-    from rheoframe.step import STEP_SYSTEMS, step_system
+    from rheoframe.solving.step import STEP_SYSTEMS, step_system
 
     first = step_system(Maxwell)
     assert step_system(Maxwell, rf.Flow.simple_shear(1.0).shape) is first
@@ -105,7 +105,7 @@ def test_the_step_system_memo_is_bounded_and_keyed_by_class_and_shape():
 
 
 def test_bind_packs_the_validated_state_of_its_compiled_system():
-    from rheoframe.bind import bind
+    from rheoframe.solving.bind import bind
 
     m = TissueModel(p0=3.7)
     flow = rf.Flow.simple_shear(2.0)
@@ -125,7 +125,7 @@ def test_many_models_do_not_grow_the_rest_state_table_without_bound():
 
 
 def test_compiled_systems_are_remembered_per_model_class_and_flow_pattern():
-    from rheoframe import codegen
+    from rheoframe.constitutive import codegen
 
     m = Maxwell(modulus=3.0)
     flow = rf.Flow.simple_shear(1.0)

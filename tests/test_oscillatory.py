@@ -6,9 +6,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import rheoframe as rf
-from rheoframe.linear import linear_moduli
 from rheoframe.models import FluidityMaxwell, Maxwell, TissueModel
 from rheoframe.protocols import AmplitudeSweep, FrequencySweep, Oscillatory
+from rheoframe.solving.linear import linear_moduli
 
 MODELS = [Maxwell(modulus=2.0, relaxation_time=0.5), FluidityMaxwell(), TissueModel(p0=3.7),
           TissueModel(p0=4.0)]

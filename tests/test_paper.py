@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 
 import rheoframe as rf
-from rheoframe.fit import result_columns
-from rheoframe.fit.paper import (
+from rheoframe.apps.paper import (
     PAPER_VALUES,
     PaperSettings,
     fit_continuum,
@@ -18,6 +17,7 @@ from rheoframe.fit.paper import (
     steady_mean,
     table,
 )
+from rheoframe.fit import result_columns
 
 
 def _ar1(rng, n, phi, sigma):
@@ -60,9 +60,9 @@ def test_rigidity_transition_two_ways():
 
 
 def test_paper_colours_and_settings():
-    """The colours of rheoframe figures (one map, rheoframe.palette): the paper's at its
+    """The colours of rheoframe figures (one map, rheoframe.apps.palette): the paper's at its
     p0, and p0 off the paper's grid neither rounded nor clipped onto it."""
-    from rheoframe import palette
+    from rheoframe.apps import palette
 
     assert [p0_colour(p) for p in (3.5, 3.55, 3.6, 3.85, 4.0)] == [
         palette.PAPER_COLOURS[i] for i in (0, 1, 2, 7, 10)]
@@ -133,7 +133,7 @@ def test_vertex_to_continuum_fit_closes_the_loop(joint):
 
 def test_rest_state_transition_error():
     """Hockey-stick fit of the rest states: value, and the error sum_{p0 < p*} 1/e^2."""
-    from rheoframe.fit.paper import rest_state_transition
+    from rheoframe.apps.paper import rest_state_transition
 
     p0s = (3.5, 3.6, 3.7, 3.8, 3.9, 4.0)
     data = {"rest": {p: (max(p, 3.86), 0.004) for p in p0s}}
@@ -146,7 +146,7 @@ def test_rest_state_transition_error():
 def test_paper_end_to_end_tiny(tmp_path):
     """The whole loop through the sweep engine and the CLI at toy size."""
     pytest.importorskip("rheoframe.sweep")
-    from rheoframe.cli import main
+    from rheoframe.apps.cli import main
 
     out = tmp_path / "paper"
     argv = ["paper", "--quick", "--cells", "16", "--seeds", "2", "--strain", "2", "--n", "21",
@@ -168,7 +168,7 @@ def test_side_by_side_figures_mark_the_coinciding_continuum_curves(tmp_path, mon
     the panel says so; the vertex column and the distinct curves are drawn plainly."""
     import matplotlib.pyplot as plt
 
-    from rheoframe.fit.paper import plot_side_by_side
+    from rheoframe.apps.paper import plot_side_by_side
 
     x = np.linspace(0.0, 2.0, 21)
     rates = np.array([1e-3, 1e-2, 1e-1])
@@ -204,7 +204,7 @@ def test_side_by_side_figures_mark_the_coinciding_continuum_curves(tmp_path, mon
 # --- issue 17: the compact record, refits from it, the finite-size study -----------------
 
 def _toy_data_dir(tmp_path):
-    from rheoframe.fit.paper_data import save_data
+    from rheoframe.apps.paper_data import save_data
 
     settings = PaperSettings.quick(strain=4.0, n=21, p0s=(3.6, 4.0), rates=(1e-2, 1e-1),
                                    startup_rate=1e-2)
@@ -216,7 +216,7 @@ def _toy_data_dir(tmp_path):
 
 
 def test_data_files_round_trip_exactly(tmp_path):
-    from rheoframe.fit.paper_data import load_data
+    from rheoframe.apps.paper_data import load_data
 
     data, settings = _toy_data_dir(tmp_path)
     loaded, saved, cost = load_data(tmp_path / "data")
@@ -234,8 +234,8 @@ def test_data_files_round_trip_exactly(tmp_path):
 def test_refit_from_data_alone_and_the_finite_size_record(tmp_path):
     """``run_paper(None, out, from_data=DIR)`` needs no store; its record in the study has the
     issue's keys, and the misfit shares add up to the chi-square of the fit."""
-    from rheoframe.fit.finite_size import entry, plot_study, write_study
-    from rheoframe.fit.paper import run_paper
+    from rheoframe.apps.finite_size import entry, plot_study, write_study
+    from rheoframe.apps.paper import run_paper
 
     _toy_data_dir(tmp_path)
     summary = run_paper(None, tmp_path / "out", from_data=tmp_path / "data")
@@ -263,7 +263,7 @@ def test_refit_from_data_alone_and_the_finite_size_record(tmp_path):
 
 def test_paper_settings_are_checked_before_any_work(tmp_path, capsys):
     """Issue 16 item 13: ``--orientation foo`` failed only after every vertex run."""
-    from rheoframe.cli import main
+    from rheoframe.apps.cli import main
 
     with pytest.raises(ValueError, match="orientation must be one of"):
         PaperSettings.quick(orientation="foo")
@@ -287,9 +287,9 @@ def test_refit_variants_recover_the_truth_and_resume(tmp_path, monkeypatch):
     above 1, finished variants are not refitted, and an unknown name is refused."""
     from dataclasses import replace
 
-    from rheoframe.fit import paper_variants
-    from rheoframe.fit.paper_data import save_data
-    from rheoframe.fit.paper_variants import refit_variants, table
+    from rheoframe.apps.paper_data import save_data
+    from rheoframe.apps.paper_variants import refit_variants, table
+    from rheoframe.apps import paper_variants
 
     data, settings = _toy_data_dir(tmp_path)
     # rest states without noise: stage one gives p0* = 3.84 exactly, so the errors of the

@@ -146,7 +146,7 @@ def test_small_amplitude_oscillation_is_periodic_and_linear(model, g0):
     """Down to 1e-10 the periodic state is found (no "not periodic"), the stress has no
     constant offset (the shooting leaves the orientation's slow mean mode alone), and G'
     is the linear modulus up to the O(g0) |gd|-driven shifts."""
-    from rheoframe.linear import linear_moduli
+    from rheoframe.solving.linear import linear_moduli
 
     res = Oscillatory(g0, 1.0).run(model)
     S = res.response.shear_stress

@@ -14,11 +14,17 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import rheoframe as rf
-from rheoframe.bind import initial_state
-from rheoframe.fields import Parameter, Scalar, SymmetricTensor
-from rheoframe.model import ConstitutiveModel
+from rheoframe.constitutive.fields import Parameter, Scalar, SymmetricTensor
+from rheoframe.constitutive.model import ConstitutiveModel
 from rheoframe.models import FluidityMaxwell, Maxwell, TissueModel
-from rheoframe.step import _layout, affine_step, instantaneous_step, integrated_step, step_system
+from rheoframe.solving.bind import initial_state
+from rheoframe.solving.step import (
+    _layout,
+    affine_step,
+    instantaneous_step,
+    integrated_step,
+    step_system,
+)
 
 TIGHT = rf.Rosenbrock(rtol=1e-10)
 MODELS = [Maxwell(), FluidityMaxwell(), TissueModel(p0=3.7), TissueModel(p0=4.0)]

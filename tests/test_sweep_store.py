@@ -209,7 +209,7 @@ def test_open_needs_a_store(tmp_path):
 def test_cli_status_and_exports(maxwell_store, tmp_path, capsys):
     import xarray as xr
 
-    from rheoframe.cli import main
+    from rheoframe.apps.cli import main
 
     _, store = maxwell_store
     main(["sweep", "status", str(store.root), "--json"])
@@ -293,7 +293,7 @@ def test_a_failed_vertex_task_keeps_its_partial_result(tmp_path, monkeypatch):
 
 
 def test_a_store_that_is_a_file_is_named(tmp_path, capsys):
-    from rheoframe.cli import main
+    from rheoframe.apps.cli import main
 
     target = tmp_path / "store"
     target.write_text("a file")
@@ -316,7 +316,7 @@ def test_a_store_that_is_a_file_is_named(tmp_path, capsys):
 
 
 def test_export_targets_are_checked_first(maxwell_store, tmp_path, capsys):
-    from rheoframe.cli import main
+    from rheoframe.apps.cli import main
 
     _, store = maxwell_store
     target = tmp_path / "taken"

@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from rheoframe.analysis.response import Response
 from rheoframe.flow import Flow
-from rheoframe.response import Response
 from rheoframe.validation import writable_directory
 
 __all__ = ["add_subparser", "run"]

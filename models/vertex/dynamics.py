@@ -59,7 +59,7 @@ from .system import System
 from .t1 import resolve_t1
 
 if TYPE_CHECKING:
-    from rheoframe.response import Response
+    from rheoframe.analysis.response import Response
 
 __all__ = ["advance", "check_box", "VertexRunError", "BoxTooSmallError", "CellInversionError",
            "NonFiniteStateError", "StepStallError", "MIN_STEP"]
@@ -76,7 +76,7 @@ class VertexRunError(Exception):
     Attributes
     ----------
     partial : Response or None
-        The run's :class:`~rheoframe.response.Response` over the outputs recorded before
+        The run's :class:`~rheoframe.analysis.response.Response` over the outputs recorded before
         the failure, exactly as the full run would have returned them up to there, with
         ``info["partial"] = True`` and ``info["error"]`` (the error's type and message).
         Set when the error leaves :meth:`VertexModel.respond

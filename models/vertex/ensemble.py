@@ -14,8 +14,8 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
+from rheoframe.analysis.response import Response
 from rheoframe.flow import Flow
-from rheoframe.response import Response
 
 from .model import VertexModel
 

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
+from rheoframe.analysis.response import Response
 from rheoframe.flow import Flow, FlowHistory
 from rheoframe.material import Material, NotSupported, SteadyState
-from rheoframe.response import Response
 from rheoframe.validation import Choice, Integer, Real, real
 
 from .checkpoint import check_writable, load_checkpoint

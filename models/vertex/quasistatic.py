@@ -11,8 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 from tqdm.auto import tqdm
 
+from rheoframe.analysis.response import Response
 from rheoframe.flow import Flow
-from rheoframe.response import Response
 from rheoframe.validation import Integer, Real
 
 from .dynamics import VertexRunError

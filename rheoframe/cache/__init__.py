@@ -19,10 +19,18 @@ Where (:mod:`~rheoframe.cache.directory`): ``$RHEOFRAME_CACHE_DIR``, else
 ``rheoframe cache clear`` inspect and empty it.
 """
 
-from .directory import ENTRY_PREFIX, cache_dir
-from .eviction import DEFAULT_MAX_MB, CacheEntry, clear, describe, entries, evict, max_bytes
-from .keys import Bindings, environment_digest, fingerprint, key, keyed
-from .store import cached_module, write_atomic
+from rheoframe.cache.directory import ENTRY_PREFIX, cache_dir
+from rheoframe.cache.eviction import (
+           DEFAULT_MAX_MB,
+           CacheEntry,
+           clear,
+           describe,
+           entries,
+           evict,
+           max_bytes,
+)
+from rheoframe.cache.keys import Bindings, environment_digest, fingerprint, key, keyed
+from rheoframe.cache.store import cached_module, write_atomic
 
 __all__ = ["CacheEntry", "cache_dir", "max_bytes", "environment_digest", "fingerprint", "key",
            "keyed", "Bindings", "cached_module", "write_atomic", "entries", "evict", "clear",

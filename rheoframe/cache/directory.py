@@ -22,7 +22,7 @@ def cache_dir() -> Path:
         One line naming the variable, the path and the problem, e.g.
         ``NotADirectoryError("RHEOFRAME_CACHE_DIR=/tmp/x is a file, not a directory")``.
     """
-    from ..validation import writable_directory
+    from rheoframe.validation import writable_directory
 
     root = os.environ.get("RHEOFRAME_CACHE_DIR")
     if root:

@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from .directory import cache_dir, owned_files
+from rheoframe.cache.directory import cache_dir, owned_files
 
 __all__ = ["DEFAULT_MAX_MB", "CacheEntry", "max_bytes", "entries", "evict", "clear",
            "describe"]

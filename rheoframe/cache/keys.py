@@ -12,8 +12,8 @@ The key (:func:`key`) is a SHA-256 over
   defaults and closure values, and every global they reach, recursing into the user's own
   helper functions, classes and modules (a script, a notebook's ``__main__``), so editing a
   module-level constant that a helper uses gives a new key.  rheoframe's own objects that
-  it reaches (its base class, ``rheoframe.tensor`` helpers, a built-in model's module) are
-  hashed by the source of their module and of every rheoframe module that imports;
+  it reaches (its base class, ``rheoframe.constitutive.tensor`` helpers, a built-in model's
+  module) are hashed by the source of their module and of every rheoframe module that imports;
 - what the caller adds (the flow pattern, clock, pruned components, waveform).
 
 So an edit to the tissue model's module, to a helper it calls or to the generator gives a
@@ -40,15 +40,15 @@ from collections.abc import Mapping
 from importlib.machinery import ModuleSpec
 from pathlib import Path
 
-from .._version import __version__
+from rheoframe._version import __version__
 
 __all__ = ["environment_digest", "fingerprint", "key", "keyed", "Bindings", "source_digest",
            "source_modules", "GENERATOR", "LIBRARIES"]
 
 #: The modules that write the generated code: their source, and that of every rheoframe
 #: module they import, enters every key.
-GENERATOR = ("rheoframe.codegen", "rheoframe.derive", "rheoframe.solvers.rosenbrock",
-             "rheoframe.solvers.signatures")
+GENERATOR = ("rheoframe.constitutive.codegen", "rheoframe.constitutive.derive",
+             "rheoframe.solvers.rosenbrock", "rheoframe.solvers.signatures")
 #: Never part of a source closure: the cache names and stores entries, and what they contain
 #: does not depend on it.
 _NOT_SOURCE = "rheoframe.cache"

@@ -11,8 +11,8 @@ import types
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-from .directory import ENTRY_PREFIX, cache_dir
-from .eviction import evict
+from rheoframe.cache.directory import ENTRY_PREFIX, cache_dir
+from rheoframe.cache.eviction import evict
 
 __all__ = ["write_atomic", "cached_module"]
 

@@ -15,13 +15,20 @@ residuals, degenerate directions)::
 ``rheoframe fit SPEC.toml --out DIR`` does the same from a TOML spec (:mod:`.spec`).
 """
 
-from .columns import result_columns
-from .data import from_frame, from_result, from_store, load_dataset, read_table, relative_errors
-from .dataset import Dataset
-from .mapping import SCALES
-from .problem import FitProblem, model_class
-from .report import FitResult
-from .solve import fit
+from rheoframe.fit.columns import result_columns
+from rheoframe.fit.data import (
+           from_frame,
+           from_result,
+           from_store,
+           load_dataset,
+           read_table,
+           relative_errors,
+)
+from rheoframe.fit.dataset import Dataset
+from rheoframe.fit.mapping import SCALES
+from rheoframe.fit.problem import FitProblem, model_class
+from rheoframe.fit.report import FitResult
+from rheoframe.fit.solve import fit
 
 __all__ = ["Dataset", "FitProblem", "FitResult", "fit", "read_table", "from_frame",
            "load_dataset", "from_result", "from_store", "result_columns", "model_class",

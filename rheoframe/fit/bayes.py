@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .problem import FitProblem
-from .report import FitResult
+from rheoframe.fit.problem import FitProblem
+from rheoframe.fit.report import FitResult
 
 __all__ = ["Posterior", "sample_posterior", "corner_plot", "MIN_STEPS"]
 

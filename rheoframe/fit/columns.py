@@ -1,7 +1,7 @@
 """Named 1-D columns of any result, as the fit layer reads them.
 
-A result is plain data (:class:`~rheoframe.response.Response`,
-:class:`~rheoframe.response.FlowCurveResponse`, a sweep's moduli, ...).  Whatever its type,
+A result is plain data (:class:`~rheoframe.analysis.response.Response`,
+:class:`~rheoframe.analysis.response.FlowCurveResponse`, a sweep's moduli, ...).  Whatever its type,
 the fit compares data columns with ``result_columns(result)[name]``: the result's own
 columns (tensors flattened as ``<name>_xx``, ``_xy``, ``_yy``) plus ``shear_stress`` and
 ``first_normal_stress_difference`` wherever a stress tensor exists.

@@ -16,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .columns import result_columns
-from .dataset import Dataset
-from .grid import X_COLUMNS, axis_columns, fittable_class
+from rheoframe.fit.columns import result_columns
+from rheoframe.fit.dataset import Dataset
+from rheoframe.fit.grid import X_COLUMNS, axis_columns, fittable_class
 
 __all__ = ["read_table", "from_frame", "load_dataset", "from_result", "from_store",
            "relative_errors"]

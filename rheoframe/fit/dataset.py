@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .grid import X_COLUMNS, ProtocolGrid, fittable_class
+from rheoframe.fit.grid import X_COLUMNS, ProtocolGrid, fittable_class
 
 __all__ = ["Dataset"]
 

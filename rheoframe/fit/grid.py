@@ -25,8 +25,7 @@ from typing import Any
 import numpy as np
 
 import rheoframe.protocols as _protocols
-
-from .columns import AXES, result_columns
+from rheoframe.fit.columns import AXES, result_columns
 
 __all__ = ["protocol_class", "fittable_class", "axis_columns", "ProtocolGrid", "X_COLUMNS",
            "MEASURED_AXES", "RELAXATIONS"]

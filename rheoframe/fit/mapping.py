@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rheoframe.fields import Parameter
+from rheoframe.constitutive.fields import Parameter
 
 __all__ = ["ObservationScale", "SCALES"]
 

@@ -2,8 +2,8 @@
 data set (data with error bars, the fitted curve, normalised residuals).
 
 The figures are those of :meth:`FitResult.plot <rheoframe.fit.FitResult.plot>`
-(:func:`fit_figure`), written at the paper figures' resolution
-(:data:`rheoframe.figures.DEFAULT_DPI`, 300 dpi) with every axis labelled with its units
+(:func:`fit_figure`), written at the resolution of every figure rheoframe writes
+(:data:`DEFAULT_DPI`, 300 dpi) with every axis labelled with its units
 (:func:`axis_label`).  The units are the data's own: a fit measures the model's scales (the
 modulus ``C``, the time ``tau0``) in them.
 """
@@ -16,12 +16,16 @@ from pathlib import Path
 
 import numpy as np
 
-from .dataset import Dataset
-from .grid import RELAXATIONS
-from .problem import FitProblem
-from .report import FitResult
+from rheoframe.fit.dataset import Dataset
+from rheoframe.fit.grid import RELAXATIONS
+from rheoframe.fit.problem import FitProblem
+from rheoframe.fit.report import FitResult
 
-__all__ = ["dense_x", "write_outputs", "plot_dataset", "fit_figure", "axis_label", "LABELS"]
+__all__ = ["dense_x", "write_outputs", "plot_dataset", "fit_figure", "axis_label", "LABELS",
+           "DEFAULT_DPI"]
+
+#: Raster resolution of every figure rheoframe writes (fits, the paper figures), dots per inch.
+DEFAULT_DPI = 300
 
 _LOG_AXES = ("rate", "frequency", "amplitude")
 
@@ -213,11 +217,9 @@ def plot_dataset(problem: FitProblem, result: FitResult, index: int, path: str |
     path : str or Path
         The image file (format from the suffix).
     dpi : int, optional
-        Resolution (default: the paper figures', :data:`rheoframe.figures.DEFAULT_DPI`).
+        Resolution (default: :data:`DEFAULT_DPI`).
     """
     import matplotlib as mpl
-
-    from rheoframe.figures import DEFAULT_DPI
 
     fig = fit_figure(problem, result, index, curve)
     path = Path(path)

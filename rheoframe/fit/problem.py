@@ -25,10 +25,9 @@ from collections.abc import Iterable, Mapping, Sequence
 
 import numpy as np
 
-from rheoframe.fields import Parameter
-
-from .dataset import Dataset
-from .mapping import SCALES
+from rheoframe.constitutive.fields import Parameter
+from rheoframe.fit.dataset import Dataset
+from rheoframe.fit.mapping import SCALES
 
 __all__ = ["FitProblem", "model_class", "JACOBIANS"]
 
@@ -79,7 +78,7 @@ class FitProblem:
     Parameters
     ----------
     model : type or str
-        A :class:`~rheoframe.model.ConstitutiveModel` subclass, a name in
+        A :class:`~rheoframe.constitutive.model.ConstitutiveModel` subclass, a name in
         :mod:`rheoframe.models` (``"TissueModel"``) or ``"package.module:Class"``.
     datasets : sequence of Dataset
         The data; each may fix parameters of its own (``Dataset.fixed``).

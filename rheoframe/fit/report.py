@@ -203,7 +203,7 @@ class FitResult:
             If the result holds no problem (it was not made by :func:`~rheoframe.fit.fit`)
             or no data set has that index or label.
         """
-        from .output import fit_figure
+        from rheoframe.fit.output import fit_figure
 
         if self.problem is None:
             raise ValueError("this FitResult holds no FitProblem (it was not made by "

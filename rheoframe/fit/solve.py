@@ -25,8 +25,8 @@ from typing import Any
 import numpy as np
 from scipy.optimize import least_squares
 
-from .problem import FitProblem
-from .report import FitResult
+from rheoframe.fit.problem import FitProblem
+from rheoframe.fit.report import FitResult
 
 __all__ = ["fit", "start_points", "residual_growth", "leverages", "GROWTH_SLOPE", "GROWTH_T",
            "GROWTH_SPAN"]

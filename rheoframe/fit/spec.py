@@ -42,8 +42,8 @@ from __future__ import annotations
 import tomllib
 from pathlib import Path
 
-from .data import from_store, load_dataset
-from .problem import FitProblem
+from rheoframe.fit.data import from_store, load_dataset
+from rheoframe.fit.problem import FitProblem
 
 __all__ = ["load_spec", "problem_from_spec"]
 

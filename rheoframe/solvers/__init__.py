@@ -1,7 +1,7 @@
 """Integrators behind one interface: a compiled default and scipy references.
 
-Every :class:`Solver` integrates a :class:`~rheoframe.codegen.CompiledSystem` from ``y0``
-and returns the states at the requested clock values (:class:`Solution`) with statistics
+Every :class:`Solver` integrates a :class:`~rheoframe.constitutive.codegen.CompiledSystem`
+from ``y0`` and returns the states at the requested clock values (:class:`Solution`) with statistics
 under the same keys (:data:`STATISTICS`; ``None`` where a solver does not count one).
 Tolerances are per component: ``atol`` is a float or a mapping from variable label (e.g.
 ``"perimeter"``, ``"orientation_xy"``) to a float.
@@ -280,7 +280,7 @@ class Rosenbrock(Solver):
         ``jumps`` (clock values, increasing) are kinks of the right-hand side that every
         step lands on.
         """
-        from . import rosenbrock as rb
+        from rheoframe.solvers import rosenbrock as rb
 
         Y = np.empty((s_out.size, y0.size))
         stats = np.zeros(4, dtype=np.int64)

@@ -36,7 +36,7 @@ or error measure, a second record with its helpers.
 arguments and are inlined (``inline="always"``) into their caller: :func:`kernel_source`
 is the one-line ``rosenbrock(...)`` that each generated module compiles around
 :func:`integrate` with its own ``rhs``, ``jacobian`` and ``shear_stress``
-(:mod:`rheoframe.codegen`).  Calls are then direct and the compiled kernel is cached on
+(:mod:`rheoframe.constitutive.codegen`).  Calls are then direct and the compiled kernel is cached on
 disk with the model's equations, so a warm process compiles nothing.  (The stages stay in
 the loop's body: as an inlined helper of their own they cost 15 % more per step, in
 reference counting of the work arrays.)

@@ -9,10 +9,10 @@ into a store that survives any kill.
 See ``docs/sweeps.md``.
 """
 
-from .run import run_sweep
-from .spec import MATERIALS, Sweep, Task, resolve_material
-from .store import Store
-from .store import open_store as open
+from rheoframe.sweep.run import run_sweep
+from rheoframe.sweep.spec import MATERIALS, Sweep, Task, resolve_material
+from rheoframe.sweep.store import Store
+from rheoframe.sweep.store import open_store as open
 
 __all__ = ["Sweep", "Task", "Store", "open", "run_sweep", "MATERIALS", "resolve_material"]
 

@@ -18,9 +18,9 @@ from pathlib import Path
 
 from tqdm.auto import tqdm
 
-from .spec import Sweep
-from .store import Store
-from .task import execute
+from rheoframe.sweep.spec import Sweep
+from rheoframe.sweep.store import Store
+from rheoframe.sweep.task import execute
 
 __all__ = ["run_sweep", "local_cluster"]
 

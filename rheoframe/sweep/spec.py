@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..plain import plain
+from rheoframe.plain import plain
 
 __all__ = ["Sweep", "Task", "MATERIALS", "resolve_material"]
 
@@ -253,7 +253,7 @@ class Sweep:
         (``workers=N`` or ``scheduler="tcp://host:port"``, ``progress``, ``retry_failed``,
         ``checkpoint_interval``, ``numba_threads``).  Returns the :class:`Store`.
         """
-        from .run import run_sweep
+        from rheoframe.sweep.run import run_sweep
 
         return run_sweep(self, store, **options)
 

@@ -30,9 +30,8 @@ from typing import Any
 
 import numpy as np
 
+from rheoframe.sweep.spec import Sweep, Task
 from rheoframe.validation import writable_directory
-
-from .spec import Sweep, Task
 
 __all__ = ["Store", "open_store", "STALE_SECONDS"]
 

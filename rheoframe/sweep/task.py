@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import time
 
-from .spec import Task
-from .store import Store
+from rheoframe.sweep.spec import Task
+from rheoframe.sweep.store import Store
 
 __all__ = ["execute", "checkpointing"]
 

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from rheoframe.cli import main
+from rheoframe.apps.cli import main
 from rheoframe.models.vertex import VertexModel
 from rheoframe.protocols import FlowCurve, Startup
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from rheoframe.cli import main
+from rheoframe.apps.cli import main
 
 COMMON = ["--cells", "16", "--p0", "3.9", "--quiet"]
 

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 import rheoframe as rf
+from rheoframe.analysis.response import Response
 from rheoframe.flow import Flow
 from rheoframe.material import Material, NotSupported, SteadyState
 from rheoframe.models.vertex import QuasistaticShear, VertexModel
-from rheoframe.response import Response
 
 
 @pytest.mark.parametrize(

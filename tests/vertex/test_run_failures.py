@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import rheoframe as rf
+from rheoframe.analysis.response import Response
 from rheoframe.flow import Flow
 from rheoframe.models.vertex import (
     NonFiniteStateError,
@@ -19,7 +20,6 @@ from rheoframe.models.vertex import (
 )
 from rheoframe.models.vertex import quasistatic as quasistatic_module
 from rheoframe.models.vertex import run as run_module
-from rheoframe.response import Response
 
 FLOW = Flow.simple_shear(0.2)
 TIMES = np.linspace(0.0, 2.0, 11)

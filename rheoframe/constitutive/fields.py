@@ -1,7 +1,8 @@
 """Declarations a model is made of: state fields and parameters.
 
-A :class:`~rheoframe.model.ConstitutiveModel` subclass lists these as class attributes; the
-framework reads them to build the symbolic system, validate parameters and name results.
+A :class:`~rheoframe.constitutive.model.ConstitutiveModel` subclass lists these as class
+attributes; the framework reads them to build the symbolic system, validate parameters and
+name results.
 """
 
 from __future__ import annotations
@@ -9,7 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .validation import interval, real
+from rheoframe.validation import interval, real
 
 __all__ = ["Scalar", "SymmetricTensor", "Parameter"]
 

@@ -10,7 +10,7 @@ For a model class and a flow type the framework
 5. prunes components that stay identically zero from the initial state, and
 6. forms the analytic Jacobian, the stress and its strain derivative.
 
-The result, a :class:`System`, is pure sympy; :mod:`rheoframe.codegen` compiles it.
+The result, a :class:`System`, is pure sympy; :mod:`rheoframe.constitutive.codegen` compiles it.
 """
 
 from __future__ import annotations
@@ -20,9 +20,9 @@ from types import SimpleNamespace
 
 import sympy as sp
 
-from .fields import Scalar, SymmetricTensor
-from .tensor import convective_terms
-from .unknowns import COMPONENTS, Variable
+from rheoframe.constitutive.fields import Scalar, SymmetricTensor
+from rheoframe.constitutive.tensor import convective_terms
+from rheoframe.constitutive.unknowns import COMPONENTS, Variable
 
 __all__ = ["Variable", "System", "derive", "COMPONENTS"]
 
@@ -98,7 +98,7 @@ def derive(model_cls, shape, clock: str = "strain", zero: frozenset = frozenset(
     Parameters
     ----------
     model_cls : type
-        A :class:`~rheoframe.model.ConstitutiveModel` subclass.
+        A :class:`~rheoframe.constitutive.model.ConstitutiveModel` subclass.
     shape : 2x2 nested tuple
         Velocity-gradient pattern, ``L = rate * shape`` (e.g. ``Flow.simple_shear(1).shape``).
     clock : {"strain", "time"}

@@ -16,7 +16,7 @@ from functools import cached_property
 
 import numpy as np
 
-from .unknowns import COMPONENTS, Variable
+from rheoframe.constitutive.unknowns import COMPONENTS, Variable
 
 __all__ = ["StateLayout"]
 
@@ -39,8 +39,8 @@ class StateLayout:
 
     @classmethod
     def of(cls, variables: Iterable, ranks: dict[str, int]) -> StateLayout:
-        """From :class:`~rheoframe.unknowns.Variable` entries or their dicts (as stored in
-        a compiled system).
+        """From :class:`~rheoframe.constitutive.unknowns.Variable` entries or their dicts (as
+        stored in a compiled system).
         """
         entries = tuple(v if isinstance(v, Variable) else Variable(**v) for v in variables)
         return cls(entries, dict(ranks))

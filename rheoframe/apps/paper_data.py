@@ -8,11 +8,11 @@ Files in the directory (``DIR/data`` of every ``rheoframe paper`` run):
 - ``flow.csv``: ``p0, rate, <obs>, <obs>_error``, the steady means of every run;
 - ``rest.csv``: ``p0, perimeter, perimeter_error, initial_modulus`` (the rest shape index and
   the startup's initial slope ``d Sigma / d gamma``);
-- ``settings.json``: the :class:`~rheoframe.fit.paper.PaperSettings` and the cost of the runs
+- ``settings.json``: the :class:`~rheoframe.apps.paper.PaperSettings` and the cost of the runs
   (:func:`sweep_cost`).
 
 ``<obs>`` are ``shear_stress`` (``kA A0^2``), ``orientation_xy`` and ``perimeter``
-(dimensionless); errors are the seeds' standard errors (see :func:`~rheoframe.fit.paper.collect`).
+(dimensionless); errors are the seeds' standard errors (see :func:`~rheoframe.apps.paper.collect`).
 Numbers are written with 17 significant digits, so a fit from the files is the fit from the
 store, bit for bit.
 """
@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from .paper import PaperSettings
+    from rheoframe.apps.paper import PaperSettings
 
 __all__ = ["OBSERVABLES", "save_data", "load_data", "sweep_cost"]
 
@@ -69,7 +69,7 @@ def _frame(curves: dict, axis: str):
 
 def save_data(data: dict, settings, directory: str | Path, cost: dict | None = None
               ) -> list[Path]:
-    """Write the seed-averaged vertex data of :func:`~rheoframe.fit.paper.collect`.
+    """Write the seed-averaged vertex data of :func:`~rheoframe.apps.paper.collect`.
 
     Parameters
     ----------
@@ -129,7 +129,7 @@ def load_data(directory: str | Path) -> tuple[dict, PaperSettings, dict]:
     Returns
     -------
     data : dict
-        As :func:`~rheoframe.fit.paper.collect` returns it.
+        As :func:`~rheoframe.apps.paper.collect` returns it.
     settings : PaperSettings
         The settings of the runs.
     cost : dict
@@ -142,7 +142,7 @@ def load_data(directory: str | Path) -> tuple[dict, PaperSettings, dict]:
     """
     import pandas as pd
 
-    from .paper import PaperSettings
+    from rheoframe.apps.paper import PaperSettings
 
     directory = Path(directory)
     for name in ("startup.csv", "flow.csv", "rest.csv", "settings.json"):

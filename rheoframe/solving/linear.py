@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .bind import bind
-from .codegen import parameter_vector
-from .flow import Flow
+from rheoframe.constitutive.codegen import parameter_vector
+from rheoframe.flow import Flow
+from rheoframe.solving.bind import bind
 
 __all__ = ["linear_moduli"]
 

@@ -1,11 +1,11 @@
-"""From a model, a flow and output times to a :class:`~rheoframe.response.Response`.
+"""From a model, a flow and output times to a :class:`~rheoframe.analysis.response.Response`.
 
 The integrated unknowns are those of the derived system: ``p - p0``, the unpruned tensor
 components and, at constant rate ``> 0``, ``a / rate`` against strain ``s = rate t``; at
 zero, negative or harmonic rates the clock is time (and time itself a state for harmonic
 rates).  The model, the flow and the initial state are bound to the compiled system, its
-parameter vector, its :class:`~rheoframe.layout.StateLayout` and the initial unknowns by
-:func:`rheoframe.bind.bind`.
+parameter vector, its :class:`~rheoframe.constitutive.layout.StateLayout` and the initial
+unknowns by :func:`rheoframe.solving.bind.bind`.
 """
 
 from __future__ import annotations
@@ -14,11 +14,11 @@ import math
 
 import numpy as np
 
-from .bind import bind
-from .events import crossings, solver_events
-from .flow import Flow, FlowHistory
-from .response import Response
-from .solvers import DEFAULT, SolverError
+from rheoframe.analysis.response import Response
+from rheoframe.flow import Flow, FlowHistory
+from rheoframe.solvers import DEFAULT, SolverError
+from rheoframe.solving.bind import bind
+from rheoframe.solving.events import crossings, solver_events
 
 __all__ = ["integrate", "integrate_history", "integrate_over_history", "check_times"]
 

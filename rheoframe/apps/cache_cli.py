@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from . import cache
+from rheoframe import cache
 
 __all__ = ["add_subparser"]
 

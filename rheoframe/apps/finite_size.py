@@ -2,7 +2,7 @@
 fitted, gathered into ``docs/paper/finite_size.json``, and the fitted parameters plotted
 against ``1 / sqrt(N_c)`` beside the paper's values.
 
-``python -m rheoframe.fit.finite_size OUT [OUT ...] --json FILE --plot FILE`` reads the
+``python -m rheoframe.apps.finite_size OUT [OUT ...] --json FILE --plot FILE`` reads the
 output directories of ``rheoframe paper`` runs (``paper.json``, ``parameters.json``,
 ``fits/*_residuals.csv``).
 """
@@ -106,8 +106,8 @@ def plot_study(entries: list[dict], path: str | Path) -> Path:
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
-    from ..figures import DEFAULT_DPI
-    from .paper import PAPER_VALUES
+    from rheoframe.apps.figures import DEFAULT_DPI
+    from rheoframe.apps.paper import PAPER_VALUES
 
     names = ["p0_star", "alpha", "beta", "tau_p", "C", "orientation_scale"]
     fig, axes = plt.subplots(2, 3, figsize=(9, 5.5), sharex=True)
@@ -138,8 +138,8 @@ def plot_study(entries: list[dict], path: str | Path) -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m rheoframe.fit.finite_size OUT [OUT ...] --json FILE [--plot FILE]``."""
-    parser = argparse.ArgumentParser(prog="python -m rheoframe.fit.finite_size",
+    """``python -m rheoframe.apps.finite_size OUT [OUT ...] --json FILE [--plot FILE]``."""
+    parser = argparse.ArgumentParser(prog="python -m rheoframe.apps.finite_size",
                                      description="gather rheoframe paper runs into the "
                                                  "finite-size study")
     parser.add_argument("outs", nargs="+", help="output directories of rheoframe paper")

@@ -52,7 +52,7 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentPa
 
 
 def _run(args: argparse.Namespace) -> None:
-    from .spec import Sweep
+    from rheoframe.sweep.spec import Sweep
 
     store = Sweep.from_file(args.spec).run(
         args.store, workers=args.workers, scheduler=args.scheduler, progress=not args.quiet,
@@ -71,7 +71,7 @@ def _summary(status: dict) -> str:
 
 
 def _status(args: argparse.Namespace) -> None:
-    from .store import open_store
+    from rheoframe.sweep.store import open_store
 
     status = open_store(args.store).status()
     if args.json:
@@ -105,7 +105,7 @@ def _export_target(args: argparse.Namespace) -> Path:
 
 
 def _export(args: argparse.Namespace) -> None:
-    from .store import open_store
+    from rheoframe.sweep.store import open_store
 
     store = open_store(args.store)
     target = _export_target(args)

@@ -12,10 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .bind import bind, to_fields
-from .codegen import CompiledSystem
-from .flow import Flow
-from .solvers import DEFAULT, SolverError
+from rheoframe.constitutive.codegen import CompiledSystem
+from rheoframe.flow import Flow
+from rheoframe.solvers import DEFAULT, SolverError
+from rheoframe.solving.bind import bind, to_fields
 
 __all__ = ["integrate_steady_state", "IntegratedSteadyState"]
 

@@ -31,11 +31,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..palette import p0_colour
-from .columns import result_columns
-from .dataset import Dataset
-from .problem import FitProblem
-from .solve import fit
+from rheoframe.apps.palette import p0_colour
+from rheoframe.fit.columns import result_columns
+from rheoframe.fit.dataset import Dataset
+from rheoframe.fit.problem import FitProblem
+from rheoframe.fit.solve import fit
 
 __all__ = ["PaperSettings", "PAPER_VALUES", "run_paper", "add_subparser", "p0_colour",
            "rest_state_transition", "fit_continuum",
@@ -360,7 +360,7 @@ def fit_continuum(data: dict, settings: PaperSettings, starts: int = 3, *,
     ``observables`` and ``kinds`` restrict the data (:func:`datasets`; without
     ``orientation_xy`` the ``orientation_scale`` is not fitted), and ``hold`` fixes some of
     the varied parameters at given values (e.g. the paper's ``alpha, beta, tau_p``): the
-    refits of :mod:`~rheoframe.fit.paper_variants`.
+    refits of :mod:`~rheoframe.apps.paper_variants`.
     """
     vary = ["alpha", "beta", "tau_p", "C"]
     if "orientation_xy" in observables:
@@ -447,7 +447,7 @@ def plot_side_by_side(data: dict, startup: dict, flow: dict, settings: PaperSett
                       out: Path) -> list[Path]:
     """Fig. 2 and Fig. 3 as the paper lays them out: vertex (left), fitted continuum
     (right); rows shear stress, orientation ``sigma_xy``, perimeter; colour by ``p0``
-    (:func:`rheoframe.palette.p0_colour`, as in ``rheoframe figures``), continuum curves
+    (:func:`rheoframe.apps.palette.p0_colour`, as in ``rheoframe figures``), continuum curves
     that coincide dashed in each colour in turn.
     """
     import matplotlib
@@ -455,7 +455,7 @@ def plot_side_by_side(data: dict, startup: dict, flow: dict, settings: PaperSett
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
-    from ..figures import DEFAULT_DPI, mark_coinciding
+    from rheoframe.apps.figures import DEFAULT_DPI, mark_coinciding
 
     rows = [("shear_stress", r"shear stress $\Sigma$ ($k_A A_0^2$)"),
             ("orientation_xy", r"orientation $\sigma_{xy}$ (dimensionless)"),
@@ -565,8 +565,8 @@ def run_paper(settings: PaperSettings | None, out: str | Path, *,
         A summary (also written to ``out/paper.json``): settings, rigidity transition,
         timings, the store's status (``None`` from data) and the runs' ``cost``.
     """
-    from .output import write_outputs
-    from .paper_data import load_data, save_data
+    from rheoframe.apps.paper_data import load_data, save_data
+    from rheoframe.fit.output import write_outputs
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -606,9 +606,8 @@ def _run_sweep(settings: PaperSettings, out: Path, workers, scheduler, progress,
     """The vertex runs through the sweep store; their seed-averaged data, the store's
     status, the wall time and :func:`~.paper_data.sweep_cost`.
     """
+    from rheoframe.apps.paper_data import sweep_cost
     from rheoframe.sweep import open as open_store
-
-    from .paper_data import sweep_cost
 
     clock = time.perf_counter()
     store_dir = out / "store"

@@ -16,7 +16,7 @@ solid (``p0 = 3.70``) and a liquid (``p0 = 4.00``).
 Units are the paper's: stress in units of the modulus scale ``C`` and time in units of the
 microscopic time ``tau0`` (both 1 in its fit); strains, ``p``, ``p0`` and ``sigma`` are
 dimensionless.  Every curve of one ``p0`` has that ``p0``'s colour (:func:`p0_colour`, from
-:mod:`rheoframe.palette`: the paper's colour coding, and ``rheoframe paper``'s).  Where
+:mod:`rheoframe.apps.palette`: the paper's colour coding, and ``rheoframe paper``'s).  Where
 curves coincide (the orientation of Figs. 2 and 3 does not depend on ``p0``) they are
 dashed in each colour in turn and the legend says so (:func:`coinciding`).
 """
@@ -33,11 +33,12 @@ from typing import Any
 
 import numpy as np
 
-from .flow import Flow
-from .models import TissueModel
-from .palette import PAPER_COLOURS, p0_colour
-from .protocols import FlowCurve, Startup
-from .solvers import Rosenbrock
+from rheoframe.apps.palette import PAPER_COLOURS, p0_colour
+from rheoframe.fit.output import DEFAULT_DPI
+from rheoframe.flow import Flow
+from rheoframe.models import TissueModel
+from rheoframe.protocols import FlowCurve, Startup
+from rheoframe.solvers import Rosenbrock
 
 __all__ = ["Panel", "figure_data", "protocol_data", "layouts", "plot_panel", "plot_stack",
            "write_figures", "p0_colour", "coinciding", "mark_coinciding", "LAYOUTS", "COINCIDE_TOL",
@@ -52,7 +53,6 @@ RATES = np.logspace(-6, 1, 71)
 PROTOCOL_P0 = (3.70, 4.00)
 
 FORMATS = ("png", "pdf", "svg")
-DEFAULT_DPI = 300
 #: Print size of one panel, inches: 4.6 in at 300 dpi is 1380 px.
 PANEL_SIZE = (4.6, 2.9)
 #: Print size of a three-panel figure (one column of the paper), inches.
@@ -227,7 +227,7 @@ def protocol_data(*, progress: Callable[[str], None] = _quiet) -> list[Panel]:
         Creep, planar extension, step strain, cessation and oscillatory shear, each for a
         solid (``p0 = 3.70``) and a liquid (``p0 = 4.00``).
     """
-    from .protocols import (
+    from rheoframe.protocols import (
         AmplitudeSweep,
         Cessation,
         Creep,
@@ -236,7 +236,7 @@ def protocol_data(*, progress: Callable[[str], None] = _quiet) -> list[Panel]:
         PlanarExtension,
         StepStrain,
     )
-    from .protocols.extension import extensional_viscosity
+    from rheoframe.protocols.extension import extensional_viscosity
 
     panels = []
     # creep below and above the yield stress: colour = p0, line style = S0
@@ -731,7 +731,7 @@ def write_figures(out: str | Path, n: int = 2001, fmt: str = "png",
 
 def _cold_start_note() -> str | None:
     """What a first run does, where the code cache holds no tissue-model code yet."""
-    from . import cache
+    from rheoframe import cache
 
     directory = cache.cache_dir()
     if any(e.stem.startswith("rf_tissuemodel") for e in cache.entries(directory)):

@@ -21,7 +21,7 @@ as ``exp(-k t)`` instead of accumulating (``k = 10 / duration``, see :func:`cree
 achieved ``max |Sigma_xy - S0| / S0`` is reported.
 
 The start is the instantaneous stress jump: the exact step strain ``g0`` (the ``rate -> inf``
-limit of :mod:`rheoframe.step`) with ``Sigma_xy = S0`` right after it, found by Brent's
+limit of :mod:`rheoframe.solving.step`) with ``Sigma_xy = S0`` right after it, found by Brent's
 method on the step map.
 """
 
@@ -32,15 +32,15 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.optimize import brentq
 
-from .bind import bind, to_fields
-from .flow import Flow, ShearStress
-from .integrate import check_times
-from .response import Response
-from .solvers import Scipy, Solver, SolverError
-from .step import instantaneous_step
+from rheoframe.analysis.response import Response
+from rheoframe.flow import Flow, ShearStress
+from rheoframe.solvers import Scipy, Solver, SolverError
+from rheoframe.solving.bind import bind, to_fields
+from rheoframe.solving.integrate import check_times
+from rheoframe.solving.step import instantaneous_step
 
 if TYPE_CHECKING:
-    from .model import ConstitutiveModel
+    from rheoframe.constitutive.model import ConstitutiveModel
 
 __all__ = ["CreepError", "step_for_stress", "constrained_rate", "check_holdable", "creep",
            "respond_to_stress"]
@@ -450,8 +450,8 @@ def respond_to_stress(model: ConstitutiveModel, loading: ShearStress, times, *,
                       solver: Solver | None = None, initial=None, events=None,
                       stop_at_event: bool = False) -> Response:
     """The driver of :meth:`ConstitutiveModel.respond
-    <rheoframe.model.ConstitutiveModel.respond>` for a :class:`~rheoframe.flow.ShearStress`
-    loading: :func:`creep` from rest.
+    <rheoframe.constitutive.model.ConstitutiveModel.respond>` for a
+    :class:`~rheoframe.flow.ShearStress` loading: :func:`creep` from rest.
 
     ``solver`` sets the integration: a :class:`~rheoframe.solvers.Scipy` solver with one of
     :data:`METHODS` is used as it is (its ``rtol``); any other solver gives its ``rtol`` to

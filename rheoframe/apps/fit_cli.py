@@ -18,9 +18,9 @@ __all__ = ["add_subparser", "run"]
 
 def run(args: argparse.Namespace) -> int:
     """Run a fit from parsed arguments; prints the report, writes ``args.out``."""
-    from .output import write_outputs
-    from .solve import fit
-    from .spec import problem_from_spec
+    from rheoframe.fit.output import write_outputs
+    from rheoframe.fit.solve import fit
+    from rheoframe.fit.spec import problem_from_spec
 
     problem, options = problem_from_spec(args.spec)
     k = len(problem.vary)
@@ -40,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
                          f"{args.out} are flagged; raise [options] max_nfev or start "
                          f"elsewhere)")
     if args.posterior is not None:
-        from .bayes import corner_plot, sample_posterior
+        from rheoframe.fit.bayes import corner_plot, sample_posterior
 
         post = sample_posterior(problem, result, steps=args.posterior, seed=seed)
         post.save(Path(args.out) / "posterior.npz")
@@ -53,7 +53,7 @@ def _posterior_steps(text: str) -> int:
     """``--posterior STEPS``: an integer >= :data:`~rheoframe.fit.bayes.MIN_STEPS`, as
     :func:`~rheoframe.fit.bayes.sample_posterior` takes (leave the flag out for none).
     """
-    from .bayes import MIN_STEPS
+    from rheoframe.fit.bayes import MIN_STEPS
 
     try:
         steps = int(text)

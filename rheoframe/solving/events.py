@@ -14,8 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .solvers import DIRECTIONS, Event
-from .validation import Choice, Flag, real
+from rheoframe.solvers import DIRECTIONS, Event
+from rheoframe.validation import Choice, Flag, real
 
 __all__ = ["Crossing", "crossings", "solver_events"]
 

@@ -27,7 +27,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, NoReturn
 
-from ._version import __version__
+from rheoframe._version import __version__
 
 __all__ = ["Command", "COMMANDS", "Parser", "build_parser", "main", "plain_text"]
 
@@ -45,12 +45,12 @@ class Command:
 
 
 COMMANDS: tuple[Command, ...] = (
-    Command("figures", "rheoframe.figures", "reproduce the paper's continuum figures"),
+    Command("figures", "rheoframe.apps.figures", "reproduce the paper's continuum figures"),
     Command("vertex", "rheoframe.models.vertex.cli", "vertex-model simulations (CSV + PNG)"),
-    Command("cache", "rheoframe.cache_cli", "inspect or clear the compiled-code cache"),
-    Command("sweep", "rheoframe.sweep.cli", "parameter sweeps on Dask (resumable store)"),
-    Command("fit", "rheoframe.fit.cli", "fit a model to data files (TOML spec)"),
-    Command("paper", "rheoframe.fit.paper", "vertex sweeps + continuum fit, Figs. 2 and 3"),
+    Command("cache", "rheoframe.apps.cache_cli", "inspect or clear the compiled-code cache"),
+    Command("sweep", "rheoframe.apps.sweep_cli", "parameter sweeps on Dask (resumable store)"),
+    Command("fit", "rheoframe.apps.fit_cli", "fit a model to data files (TOML spec)"),
+    Command("paper", "rheoframe.apps.paper", "vertex sweeps + continuum fit, Figs. 2 and 3"),
 )
 
 

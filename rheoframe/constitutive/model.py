@@ -26,10 +26,10 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from .fields import Parameter, Scalar, SymmetricTensor
-from .flow import SIMPLE_SHEAR, Flow, Loading
-from .material import Capabilities, Material, SteadyState
-from .response import Response
+from rheoframe.analysis.response import Response
+from rheoframe.constitutive.fields import Parameter, Scalar, SymmetricTensor
+from rheoframe.flow import SIMPLE_SHEAR, Flow, Loading
+from rheoframe.material import Capabilities, Material, SteadyState
 
 __all__ = ["ConstitutiveModel"]
 
@@ -150,25 +150,25 @@ class ConstitutiveModel(Material):
             events=None, stop_at_event: bool = False) -> Response:
         """Integrate the response to the loading ``flow`` switched on at ``t = 0``.
 
-        The driver is the loading type's entry in :data:`rheoframe.drive.DRIVERS`.
+        The driver is the loading type's entry in :data:`rheoframe.solving.drive.DRIVERS`.
 
         Parameters
         ----------
         flow : Flow, FlowHistory or ShearStress
             Imposed flow: constant or harmonic rate, or piecewise-constant segments; or an
-            imposed shear stress (creep from rest, :func:`rheoframe.creep.creep`).
+            imposed shear stress (creep from rest, :func:`rheoframe.solving.creep.creep`).
         times : ndarray, shape (n,)
             Increasing output times, ``times[0] >= 0`` (a creep: ``times[0] = 0``).
         solver : Solver, optional
             Integrator and tolerances; default ``rheoframe.solvers.DEFAULT``
             (:class:`~rheoframe.solvers.Rosenbrock`, RODAS5).  A creep is integrated by
             scipy: a :class:`~rheoframe.solvers.Scipy` solver sets its method and ``rtol``,
-            any other solver its ``rtol`` (:func:`rheoframe.creep.respond_to_stress`).
+            any other solver its ``rtol`` (:func:`rheoframe.solving.creep.respond_to_stress`).
         initial : dict, optional
             Initial state by field name (default: :meth:`rest_state`); validated by
             :meth:`check_initial`.  Not for a creep (it starts from rest).
         events : dict, Crossing or sequence of Crossing, optional
-            Crossings to locate (:class:`~rheoframe.events.Crossing`: any field, tensor
+            Crossings to locate (:class:`~rheoframe.solving.events.Crossing`: any field, tensor
             component, stress column, the strain or the time, or a function of the state,
             through a level, up, down or either way); ``{"shear_stress": level}`` is the
             upward crossing of the shear stress.  Reported in ``Response.info["events"]``
@@ -178,8 +178,8 @@ class ConstitutiveModel(Material):
             With the dict form: stop integrating at the events (later outputs are nan),
             which skips work a run that only wants the event does not need.
         """
-        from .drive import driver_for
-        from .solvers import check_solver
+        from rheoframe.solvers import check_solver
+        from rheoframe.solving.drive import driver_for
 
         driver = driver_for(flow)
         check_solver(solver)
@@ -198,7 +198,7 @@ class ConstitutiveModel(Material):
             Rates ``> 0``.
         method : {"auto", "closed form", "integrate"}
             ``"auto"`` uses the model's ``closed_form_steady`` where it has one for this
-            flow, else verified integration (:mod:`rheoframe.steady`).
+            flow, else verified integration (:mod:`rheoframe.solving.steady`).
         solver : Solver, optional
             Integrator for ``"integrate"``.
 
@@ -209,7 +209,7 @@ class ConstitutiveModel(Material):
         info : dict
             ``{"method": ...}`` and, for integration, the strain each rate needed.
         """
-        from .steady import integrate_steady_state, steady_fields
+        from rheoframe.solving.steady import integrate_steady_state, steady_fields
 
         if method not in ("auto", "closed form", "integrate"):
             raise ValueError(f"method must be 'auto', 'closed form' or 'integrate', "
@@ -240,8 +240,8 @@ class ConstitutiveModel(Material):
 
     def instantaneous_step(self, strain: float, *, shape: tuple = SIMPLE_SHEAR,
                            initial: dict | None = None) -> dict:
-        """The exact state right after an instantaneous step (:mod:`rheoframe.step`)."""
-        from .step import instantaneous_step
+        """The exact state right after an instantaneous step (:mod:`rheoframe.solving.step`)."""
+        from rheoframe.solving.step import instantaneous_step
 
         return instantaneous_step(self, strain, shape=shape, initial=initial)
 
@@ -250,7 +250,7 @@ class ConstitutiveModel(Material):
 
         For simple shear from rest, ``[0, 1]`` is the linear modulus ``G0``.
         """
-        from .bind import bind
+        from rheoframe.solving.bind import bind
 
         bound = bind(self, flow, state)
         out = np.empty((2, 2))

@@ -1,20 +1,20 @@
 """Which driver integrates a continuum model under each kind of loading.
 
-:meth:`ConstitutiveModel.respond <rheoframe.model.ConstitutiveModel.respond>` looks the
+:meth:`ConstitutiveModel.respond <rheoframe.constitutive.model.ConstitutiveModel.respond>` looks the
 loading's type up in :data:`DRIVERS` (through its bases, so a subclass of a loading uses its
 base's driver) and calls the driver with the same arguments: ``driver(model, loading,
 times, *, solver, initial, events, stop_at_event) -> Response``.  A new loading is an entry
 here and a driver, not an edit of the model.  The drivers import nothing from
-:mod:`rheoframe.model` (the model imports this table when it first responds).
+:mod:`rheoframe.constitutive.model` (the model imports this table when it first responds).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 
-from .creep import respond_to_stress
-from .flow import Flow, FlowHistory, Loading, ShearStress
-from .integrate import integrate, integrate_over_history
+from rheoframe.flow import Flow, FlowHistory, Loading, ShearStress
+from rheoframe.solving.creep import respond_to_stress
+from rheoframe.solving.integrate import integrate, integrate_over_history
 
 __all__ = ["DRIVERS", "driver_for"]
 

@@ -1,13 +1,13 @@
 """Why the fitted continuum parameters sit where they do: refits of the committed vertex data
 of ``rheoframe paper`` (``OUT/data``) with the data or the freedoms changed one at a time.
 
-Each variant is :func:`~rheoframe.fit.paper.fit_continuum` with some observables or curves
+Each variant is :func:`~rheoframe.apps.paper.fit_continuum` with some observables or curves
 left out, some parameters held at the paper's values, or more parameters free; comparing
 their parameters and reduced chi-squares says which data set ``alpha`` and ``beta`` and
 whether the paper's values are compatible with the vertex data.  The run is resumable: the
 JSON file is rewritten after each variant and finished variants are not refitted.
 
-``python -m rheoframe.fit.paper_variants DATA --json FILE [--only NAME ...]``.
+``python -m rheoframe.apps.paper_variants DATA --json FILE [--only NAME ...]``.
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from .paper import PAPER_VALUES, fit_continuum
-from .paper_data import load_data
+from rheoframe.apps.paper import PAPER_VALUES, fit_continuum
+from rheoframe.apps.paper_data import load_data
 
 __all__ = ["VARIANTS", "refit_variants", "table", "main"]
 
@@ -87,8 +87,8 @@ def table(records: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m rheoframe.fit.paper_variants DATA --json FILE [--only NAME ...]``."""
-    parser = argparse.ArgumentParser(prog="python -m rheoframe.fit.paper_variants",
+    """``python -m rheoframe.apps.paper_variants DATA --json FILE [--only NAME ...]``."""
+    parser = argparse.ArgumentParser(prog="python -m rheoframe.apps.paper_variants",
                                      description="refit rheoframe paper's vertex data under "
                                                  "variants of the fit")
     parser.add_argument("data", help="the data directory of a rheoframe paper run (OUT/data)")

@@ -3,10 +3,11 @@
 :func:`bind` is the one way from a continuum model, a :class:`~rheoframe.flow.Flow` and a
 physical state to what the numerics need: the validated state (:func:`initial_state`), the
 compiled system for that flow and that state's pruning (:func:`system_for`), its parameter
-vector (:func:`~rheoframe.codegen.parameter_vector`), its
-:class:`~rheoframe.layout.StateLayout` (:func:`layout_for`) and the initial unknowns.  The
-integrator (:mod:`rheoframe.integrate`), the creep driver, the steady-state search, the
-linearisation and :meth:`~rheoframe.model.ConstitutiveModel.tangent_modulus` all start here.
+vector (:func:`~rheoframe.constitutive.codegen.parameter_vector`), its
+:class:`~rheoframe.constitutive.layout.StateLayout` (:func:`layout_for`) and the initial
+unknowns.  The integrator (:mod:`rheoframe.solving.integrate`), the creep driver, the
+steady-state search, the linearisation and
+:meth:`~rheoframe.constitutive.model.ConstitutiveModel.tangent_modulus` all start here.
 
 Memo tables: :data:`REST_STATES` and :data:`LAYOUTS` (bounded; :mod:`rheoframe.memo` lists
 every memo of the core with its key and bound).
@@ -18,11 +19,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .codegen import CompiledSystem, compiled_system, parameter_vector
-from .flow import Flow
-from .layout import StateLayout
-from .memo import BoundedMemo
-from .unknowns import COMPONENTS as _COMPONENTS
+from rheoframe.constitutive.codegen import CompiledSystem, compiled_system, parameter_vector
+from rheoframe.constitutive.layout import StateLayout
+from rheoframe.constitutive.unknowns import COMPONENTS as _COMPONENTS
+from rheoframe.flow import Flow
+from rheoframe.memo import BoundedMemo
 
 __all__ = ["Bound", "bind", "initial_state", "system_for", "layout_for", "to_fields",
            "REST_STATES", "LAYOUTS"]
@@ -79,7 +80,9 @@ def system_for(model, flow: Flow, state: dict, clock: str | None = None):
 
 
 def layout_for(model_cls: type, system) -> StateLayout:
-    """The :class:`~rheoframe.layout.StateLayout` of a compiled system of ``model_cls``."""
+    """The :class:`~rheoframe.constitutive.layout.StateLayout` of a compiled
+    system of ``model_cls``.
+    """
     def layout() -> StateLayout:
         specs = model_cls._field_specs  # type: ignore[attr-defined]
         return StateLayout.of(system.variables, {name: spec.rank for name, spec in specs.items()})
