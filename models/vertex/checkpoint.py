@@ -1,10 +1,10 @@
 """Portable checkpoints of a running simulation (``.npz``: arrays plus a JSON header, no pickle).
 
-A checkpoint holds the full configuration (positions, topology, box, strain), the time, the
-outputs recorded so far and the run's description.  Files are written to a temporary name and
-renamed, so an interrupted write never leaves a broken checkpoint; a state with NaN or inf is
-never written.  Every checkpoint is validated on load (shapes, dtypes, index ranges,
-finiteness, topology, agreement with its header) and any defect raises
+A checkpoint holds the full configuration (positions, topology, box and its lattice, strain),
+the time, the outputs recorded so far and the run's description.  Files are written to a
+temporary name and renamed, so an interrupted write never leaves a broken checkpoint; a state
+with NaN or inf is never written.  Every checkpoint is validated on load (shapes, dtypes,
+index ranges, finiteness, topology, agreement with its header) and any defect raises
 :class:`CheckpointError` naming the file.
 """
 
@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .box import EXTENSION, SHEAR, Lattice
 from .tiling import MAX_SIDES, TISSUE_ARRAYS, Tissue, check_topology
 
 __all__ = ["CheckpointError", "save_checkpoint", "load_checkpoint", "check_writable"]
@@ -86,6 +87,7 @@ def save_checkpoint(
     arrays = {f"tissue/{name}": getattr(tissue, name) for name in TISSUE_ARRAYS}
     arrays.update({f"record/{k}": np.asarray(v) for k, v in records.items()})
     arrays["scalars"] = np.array([tissue.strain, time])
+    arrays["lattice"] = np.array(tissue.lattice, dtype=float)
     meta = dict(header, format=_FORMAT)
     arrays["header"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
     tmp = path.with_name(path.name + ".tmp")
@@ -93,6 +95,16 @@ def save_checkpoint(
         np.savez(fh, **arrays)
     os.replace(tmp, path)
     return path
+
+
+def _lattice(values: np.ndarray) -> Lattice:
+    """The :class:`Lattice` saved as ``[kind, h00, h01, h10, h11, period, phase]`` (a
+    checkpoint without one holds a Lees-Edwards box).
+    """
+    kind, *rest = (float(x) for x in values)
+    if kind not in (SHEAR, EXTENSION) or len(rest) != 6:
+        raise ValueError("lattice")
+    return Lattice(int(kind), *rest)
 
 
 def _require(ok: bool, path: Path, what: str) -> None:
@@ -122,6 +134,8 @@ def _validate(path: Path, tissue: Tissue, time: float, records: dict, header: di
     _require(bool(np.all(np.isfinite(tissue.positions))), path, "non-finite positions")
     _require(bool(np.all(np.isfinite(tissue.box)) and np.all(tissue.box > 0)), path, "box")
     _require(bool(np.isfinite(tissue.strain) and np.isfinite(time) and time >= 0), path, "time")
+    h = np.array(tissue.lattice[1:5]).reshape(2, 2)
+    _require(bool(np.all(np.isfinite(h)) and np.linalg.det(h) > 0), path, "lattice")
     sides = tissue.cell_sides
     _require(bool(np.all((sides >= 3) & (sides <= MAX_SIDES))), path, "cell side counts")
     used = np.arange(MAX_SIDES)[None, :] < sides[:, None]
@@ -170,6 +184,7 @@ def load_checkpoint(path: str | Path) -> tuple[Tissue, float, dict[str, np.ndarr
                 raise CheckpointError(f"{path}: not a rheoframe vertex checkpoint")
             strain, time = (float(x) for x in data["scalars"])
             arrays = {name: np.array(data[f"tissue/{name}"]) for name in TISSUE_ARRAYS}
+            lattice = _lattice(data["lattice"]) if "lattice" in data.files else None
             records = {k[7:]: np.array(data[k]) for k in data.files if k.startswith("record/")}
     except CheckpointError:
         raise
@@ -178,6 +193,6 @@ def load_checkpoint(path: str | Path) -> tuple[Tissue, float, dict[str, np.ndarr
     except (OSError, EOFError, KeyError, ValueError, TypeError, zipfile.BadZipFile) as exc:
         reason = type(exc).__name__
         raise CheckpointError(f"{path}: unreadable or damaged checkpoint ({reason})") from None
-    tissue = Tissue(**arrays, strain=strain)
+    tissue = Tissue(**arrays, strain=strain, lattice=lattice)
     _validate(path, tissue, time, records, header)
     return tissue, time, records, header

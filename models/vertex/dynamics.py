@@ -48,6 +48,7 @@ import numpy as np
 from rheoframe.solvers import SolverError
 
 from ._jit import kernel
+from .box import cell_at
 from .energy import compute_forces
 from .euler import step_adaptive, step_paper
 from .geometry import unclosed_cells
@@ -126,7 +127,7 @@ SCHEMES = {"paper": 0, "adaptive": 1, "rkc": 2, "multirate": 3}
 
 @kernel
 def _drive(
-    scheme, mesh, lx, ly, targets, rule, work, options, strain, time, t_end, rate, frequency,
+    scheme, mesh, lat, targets, rule, work, options, strain, time, t_end, rate, frequency,
     max_steps, pass_id, control, scratch,
 ):  # fmt: skip
     """The stepping loop of every scheme: forces, then per step a T1 pass, the checks and
@@ -136,11 +137,10 @@ def _drive(
     steps = 0
     n_t1 = 0
     status = OK
-    lmin, fmax, amin = compute_forces(mesh, lx, ly, (strain * ly) % lx, targets, work)
+    lmin, fmax, amin = compute_forces(mesh, cell_at(lat, strain), targets, work)
     while time < t_end and steps < max_steps:
-        offset = (strain * ly) % lx
         lmin, fmax, amin, done, pass_id = resolve_t1(
-            mesh, lx, ly, offset, targets, rule, work, pass_id, lmin, fmax, amin
+            mesh, cell_at(lat, strain), targets, rule, work, pass_id, lmin, fmax, amin
         )
         n_t1 += done
         if not np.isfinite(fmax):
@@ -149,7 +149,7 @@ def _drive(
         if amin <= 0.0:
             status = INVERTED
             break
-        args = (mesh, lx, ly, targets, rule, work, options, strain, time, t_end, rate,
+        args = (mesh, lat, targets, rule, work, options, strain, time, t_end, rate,
                 frequency, lmin, fmax, amin, control, scratch)  # fmt: skip
         if scheme == 0:
             strain, time, lmin, fmax, amin, status = step_paper(*args)
@@ -212,7 +212,7 @@ def advance(
                        0.0 if p.dt is None else p.dt)  # fmt: skip
     control = np.array([system.dt_next, system.rho, system.rho_age], dtype=float)
     strain, time, steps, n_t1, system.pass_id, status = _drive(
-        scheme, system.mesh, t.box[0], t.box[1], system.targets, system.rule, system.work,
+        scheme, system.mesh, t.lattice, system.targets, system.rule, system.work,
         options, t.strain, time, t_end, rate, frequency, max_steps, system.pass_id, control,
         system.scratch(),
     )  # fmt: skip

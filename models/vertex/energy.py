@@ -39,16 +39,16 @@ def energy(
 
 
 @njit(cache=True, inline="always")
-def vertex_force(pos, vertex_neighbors, vertex_cells, v, lx, ly, offset, pressure, tension):
+def vertex_force(pos, vertex_neighbors, vertex_cells, v, box, pressure, tension):
     """``(F_x, F_y, l_min)``: the force on vertex ``v`` and its shortest edge."""
     xv = pos[v, 0]
     yv = pos[v, 1]
     n0 = vertex_neighbors[v, 0]
     n1 = vertex_neighbors[v, 1]
     n2 = vertex_neighbors[v, 2]
-    e0x, e0y = min_image(pos[n0, 0] - xv, pos[n0, 1] - yv, lx, ly, offset)
-    e1x, e1y = min_image(pos[n1, 0] - xv, pos[n1, 1] - yv, lx, ly, offset)
-    e2x, e2y = min_image(pos[n2, 0] - xv, pos[n2, 1] - yv, lx, ly, offset)
+    e0x, e0y = min_image(pos[n0, 0] - xv, pos[n0, 1] - yv, box)
+    e1x, e1y = min_image(pos[n1, 0] - xv, pos[n1, 1] - yv, box)
+    e2x, e2y = min_image(pos[n2, 0] - xv, pos[n2, 1] - yv, box)
     l0 = np.sqrt(e0x * e0x + e0y * e0y)
     l1 = np.sqrt(e1x * e1x + e1y * e1y)
     l2 = np.sqrt(e2x * e2x + e2y * e2y)
@@ -89,9 +89,7 @@ def vertex_force(pos, vertex_neighbors, vertex_cells, v, lx, ly, offset, pressur
 @kernel
 def vertex_forces(
     mesh: Mesh,
-    lx: float,
-    ly: float,
-    offset: float,
+    box: tuple,
     pressure: np.ndarray,
     tension: np.ndarray,
     force: np.ndarray,
@@ -101,12 +99,12 @@ def vertex_forces(
     pos = mesh.pos
     for v in prange(pos.shape[0]):
         force[v, 0], force[v, 1], shortest[v] = vertex_force(
-            pos, mesh.vertex_neighbors, mesh.vertex_cells, v, lx, ly, offset, pressure, tension
+            pos, mesh.vertex_neighbors, mesh.vertex_cells, v, box, pressure, tension
         )
 
 
 @kernel
-def compute_forces(mesh: Mesh, lx: float, ly: float, offset: float, targets: Targets, work: Work):
+def compute_forces(mesh: Mesh, box: tuple, targets: Targets, work: Work):
     """Areas, perimeters and forces in place; returns ``(l_min, F_max, A_min)``.
 
     ``l_min`` is the shortest edge, ``F_max`` the largest force magnitude and ``A_min`` the
@@ -117,11 +115,11 @@ def compute_forces(mesh: Mesh, lx: float, ly: float, offset: float, targets: Tar
     area, perimeter, force, shortest = work.area, work.perimeter, work.force, work.shortest
     work.counters[2] += 1
     cell_areas_perimeters(
-        mesh.pos, mesh.cell_vertices, mesh.cell_sides, lx, ly, offset, area, perimeter
+        mesh.pos, mesh.cell_vertices, mesh.cell_sides, box, area, perimeter
     )
     pressure = targets.k_area * (area - targets.area0)
     tension = targets.k_perimeter * (perimeter - targets.perimeter0)
-    vertex_forces(mesh, lx, ly, offset, pressure, tension, force, shortest)
+    vertex_forces(mesh, box, pressure, tension, force, shortest)
     f2max = 0.0
     lmin = np.inf
     for v in range(force.shape[0]):

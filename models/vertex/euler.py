@@ -10,6 +10,7 @@ import numpy as np
 from numba import prange
 
 from ._jit import kernel
+from .box import affine, cell_at
 from .energy import compute_forces
 from .geometry import step_cap, wrap_positions
 from .stepping import MIN_STEP, OK, STALLED, land, start_step
@@ -18,15 +19,16 @@ __all__ = ["step_paper", "step_adaptive"]
 
 
 @kernel
-def _move(pos, force, dt, inv_zeta, rate):
+def _move(pos, force, dt, inv_zeta, rate, lat):
     for v in prange(pos.shape[0]):
-        pos[v, 0] += dt * (force[v, 0] * inv_zeta + rate * pos[v, 1])
-        pos[v, 1] += dt * force[v, 1] * inv_zeta
+        ux, uy = affine(lat, pos[v, 0], pos[v, 1])
+        pos[v, 0] += dt * (force[v, 0] * inv_zeta + rate * ux)
+        pos[v, 1] += dt * force[v, 1] * inv_zeta + dt * rate * uy
 
 
 @kernel
 def step_paper(
-    mesh, lx, ly, targets, rule, work, options, strain, time, t_end, rate, frequency, lmin,
+    mesh, lat, targets, rule, work, options, strain, time, t_end, rate, frequency, lmin,
     fmax, amin, control, scratch,
 ):  # fmt: skip
     """One explicit Euler step of ``min(dt_tilde l_min / F_max, dt_max)`` (or ``dt_fixed``),
@@ -43,17 +45,17 @@ def step_paper(
     if not last and dt < MIN_STEP and dt_fixed == 0.0:
         return strain, time, lmin, fmax, amin, STALLED
     gd = rate * np.cos(frequency * (time + 0.5 * dt)) if frequency > 0.0 else rate
-    _move(mesh.pos, work.force, dt, 1.0 / options.zeta, gd)
+    _move(mesh.pos, work.force, dt, 1.0 / options.zeta, gd, lat)
     strain += gd * dt
-    offset = (strain * ly) % lx
-    wrap_positions(mesh.pos, lx, ly, offset)
-    lmin, fmax, amin = compute_forces(mesh, lx, ly, offset, targets, work)
+    box = cell_at(lat, strain)
+    wrap_positions(mesh.pos, box)
+    lmin, fmax, amin = compute_forces(mesh, box, targets, work)
     return strain, t_end if last else time + dt, lmin, fmax, amin, OK
 
 
 @kernel
 def step_adaptive(
-    mesh, lx, ly, targets, rule, work, options, strain, time, t_end, rate, frequency, lmin,
+    mesh, lat, targets, rule, work, options, strain, time, t_end, rate, frequency, lmin,
     fmax, amin, control, scratch,
 ):  # fmt: skip
     """One accepted Heun-Euler-controlled Euler step (retried until its error is below
@@ -66,8 +68,8 @@ def step_adaptive(
     nv = pos.shape[0]
     x0, v0 = scratch[0], scratch[1]
     gd0 = rate * np.cos(frequency * time) if frequency > 0.0 else rate
-    start_step(pos, force, inv_zeta, gd0, x0, v0)
-    cap = step_cap(mesh, lx, ly, (strain * ly) % lx, force, inv_zeta, gd0,
+    start_step(pos, force, inv_zeta, gd0, lat, x0, v0)
+    cap = step_cap(mesh, lat, strain, force, inv_zeta, gd0,
                    options.move_fraction, 0.0)  # fmt: skip
     dt = min(control[0], cap)
     rejected = False
@@ -87,16 +89,16 @@ def step_adaptive(
         for v in range(nv):  # Euler step
             pos[v, 0] = x0[v, 0] + h * v0[v, 0]
             pos[v, 1] = x0[v, 1] + h * v0[v, 1]
-        offset1 = (strain1 * ly) % lx
+        box1 = cell_at(lat, strain1)
         # forces on the wrapped positions, exactly as a resumed or re-entered run sees them
-        wrap_positions(pos, lx, ly, offset1)
-        lmin, fmax, amin = compute_forces(mesh, lx, ly, offset1, targets, work)
+        wrap_positions(pos, box1)
+        lmin, fmax, amin = compute_forces(mesh, box1, targets, work)
         err2 = 0.0
         if np.isfinite(fmax) and amin > 0.0:
-            for v in range(nv):  # Heun - Euler: h/2 |v(x1) - v(x0)|, y1 unwrapped
-                y1 = x0[v, 1] + h * v0[v, 1]
-                ex = 0.5 * h * (force[v, 0] * inv_zeta + gd1 * y1 - v0[v, 0])
-                ey = 0.5 * h * (force[v, 1] * inv_zeta - v0[v, 1])
+            for v in range(nv):  # Heun - Euler: h/2 |v(x1) - v(x0)|, x1 unwrapped
+                ux, uy = affine(lat, x0[v, 0] + h * v0[v, 0], x0[v, 1] + h * v0[v, 1])
+                ex = 0.5 * h * (force[v, 0] * inv_zeta + gd1 * ux - v0[v, 0])
+                ey = 0.5 * h * (force[v, 1] * inv_zeta + gd1 * uy - v0[v, 1])
                 err2 = max(err2, ex * ex + ey * ey)
             err = np.sqrt(err2)
         else:

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._jit import kernel
+from .box import SHEAR
 from .dynamics import NonFiniteStateError
 from .geometry import wrap_positions
 from .system import System
@@ -50,7 +51,7 @@ class FireResult:
 
 @kernel
 def _fire(
-    mesh, lx, ly, offset, targets, rule, work, ftol, etol, max_steps, dt0, dt_max, max_move,
+    mesh, box, targets, rule, work, ftol, etol, max_steps, dt0, dt_max, max_move,
     pass_id,
 ):  # fmt: skip
     pos = mesh.pos
@@ -71,7 +72,7 @@ def _fire(
     fmax = np.inf
     for step in range(max_steps):
         lmin, fmax, amin, done, pass_id = relax_topology(
-            mesh, lx, ly, offset, targets, rule, work, pass_id
+            mesh, box, targets, rule, work, pass_id
         )
         if not np.isfinite(fmax):
             return False, step, n_t1, fmax, pass_id
@@ -134,7 +135,7 @@ def _fire(
         for v in range(nv):
             pos[v, 0] += scale * vel[v, 0]
             pos[v, 1] += scale * vel[v, 1]
-        wrap_positions(pos, lx, ly, offset)
+        wrap_positions(pos, box)
     return False, max_steps, n_t1, fmax, pass_id
 
 
@@ -168,7 +169,7 @@ def minimize(
     """
     t = system.tissue
     converged, steps, n_t1, fmax, system.pass_id = _fire(
-        system.mesh, t.box[0], t.box[1], t.offset, system.targets, system.rule, system.work,
+        system.mesh, t.cell, system.targets, system.rule, system.work,
         ftol, etol, max_steps, dt0, dt_max, max_move, system.pass_id,
     )  # fmt: skip
     if not np.isfinite(fmax):
@@ -179,8 +180,17 @@ def minimize(
 
 
 def affine_shear(system: System, dgamma: float) -> None:
-    """Apply the affine simple shear ``x -> x + dgamma y`` and advance the strain, in place."""
+    """Apply the affine simple shear ``x -> x + dgamma y`` and advance the strain, in place.
+
+    Raises
+    ------
+    ValueError
+        If the tissue's box is not a simple-shear (Lees-Edwards) box.
+    """
     t = system.tissue
+    if t.lattice.kind != SHEAR:
+        raise ValueError(f"affine_shear needs a simple-shear box, the tissue's lattice is "
+                         f"{t.lattice!r}")
     t.positions[:, 0] += dgamma * t.positions[:, 1]
     t.strain += dgamma
-    wrap_positions(t.positions, t.box[0], t.box[1], t.offset)
+    wrap_positions(t.positions, t.cell)

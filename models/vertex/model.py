@@ -14,6 +14,7 @@ from rheoframe.material import Material, NotSupported, SteadyState
 from rheoframe.response import Response
 from rheoframe.validation import Choice, Integer, Real, real
 
+from .box import KR_ANGLE, kraynik_reinelt
 from .checkpoint import check_writable, load_checkpoint
 from .dynamics import VertexRunError
 from .fire import FireResult, minimize
@@ -23,7 +24,7 @@ from .resources import check_memory
 from .run import check_resume, run_shear
 from .steady import steady_window, window_mean
 from .system import System
-from .tiling import Tissue, random_tiling
+from .tiling import Tissue, random_tiling, rotated
 
 __all__ = ["VertexModel"]
 
@@ -43,13 +44,42 @@ RULES = {"n_cells": Integer(16), "seed": Integer(0), "relax_ftol": Real(0.0),
 #: The names ``**physics`` accepts (every :class:`VertexParameters` field but ``p0``).
 PHYSICS = tuple(f.name for f in dataclasses.fields(VertexParameters) if f.name != "p0")
 
+#: The velocity-gradient patterns ``respond`` runs: simple shear and planar extension.
+SHEAR_PATTERN = [[0.0, 1.0], [0.0, 0.0]]
+EXTENSION_PATTERN = [[1.0, 0.0], [0.0, -1.0]]
+
 #: The fields of a response, in order.
 FIELDS = ("perimeter", "orientation", "t1_count", "energy", "steps", "paper_stress",
           *(f"orientation_{name}" for name in ORIENTATIONS))
 
 
+def kraynik_reinelt_tissue(tissue: Tissue, phase: float = 0.0) -> Tissue:
+    """``tissue`` (a square Lees-Edwards box at strain 0) turned by the Kraynik-Reinelt angle
+    into the planar-extension box :func:`~rheoframe.models.vertex.box.kraynik_reinelt`
+    (the same periodic tiling, rotated: energy and topology unchanged).
+
+    Parameters
+    ----------
+    tissue : Tissue
+        A configuration in a square box at strain 0 (not changed).
+    phase : float
+        Remap phase of the box, in ``[0, KR_PERIOD)``.
+
+    Raises
+    ------
+    ValueError
+        If the box is not square or the tissue is strained.
+    """
+    lx, ly = tissue.box
+    if lx != ly or tissue.strain != 0.0 or tissue.lattice.kind != 0:
+        raise ValueError(f"a Kraynik-Reinelt box needs an unstrained square box, got sides "
+                         f"{lx:g} x {ly:g} at strain {tissue.strain:g}")
+    return rotated(tissue, KR_ANGLE, kraynik_reinelt(float(lx), phase))
+
+
 class VertexModel(Material):
-    """2D vertex model of a confluent tissue, sheared with Lees-Edwards boundaries.
+    """2D vertex model of a confluent tissue, sheared with Lees-Edwards boundaries or
+    extended in a Kraynik-Reinelt box.
 
     The rest state is a periodic random Voronoi tiling (seeded), 50:50 bidisperse, relaxed
     by FIRE with T1 transitions at zero strain.  ``respond`` integrates the overdamped
@@ -174,14 +204,22 @@ class VertexModel(Material):
         callback: Callable[[int, dict], None] | None = None,
         **options,
     ) -> Response:
-        """Simulate simple shear switched on at ``t = 0`` from the rest state.
+        """Simulate simple shear or planar extension switched on at ``t = 0`` from the rest
+        state.
+
+        Planar extension runs in a Kraynik-Reinelt box (:func:`kraynik_reinelt_tissue`: the
+        rest state turned by the magic angle, remapped every Hencky strain 0.9624), so any
+        Hencky strain is reached; simple shear in a Lees-Edwards box
+        (:mod:`~rheoframe.models.vertex.box`).
 
         Parameters
         ----------
         flow : Flow or FlowHistory
-            Simple shear, at a constant rate, oscillatory (``gd(t) = rate cos(w t)``) or
-            piecewise constant (a :class:`~rheoframe.flow.FlowHistory`, e.g. a strain ramp
-            then rest); other velocity-gradient patterns raise ``NotSupported``.
+            Simple shear (``shape`` ``((0, 1), (0, 0))``) or planar extension (``((1, 0),
+            (0, -1))``), at a constant rate, oscillatory (``rate cos(w t)``) or piecewise
+            constant (a :class:`~rheoframe.flow.FlowHistory`, e.g. a strain ramp then rest);
+            other velocity-gradient patterns (mixed or rotated flows) raise
+            ``NotSupported``.
         times : ndarray, shape (n,)
             Increasing output times ``>= 0``.
         progress : bool
@@ -229,8 +267,10 @@ class VertexModel(Material):
         if getattr(flow, "control", None) != "rate":
             raise NotSupported(f"{self!r} follows an imposed rate (a Flow or FlowHistory), not "
                                f"{flow!r} (capabilities.stress_control is False)")
-        if np.asarray(flow.shape, dtype=float).tolist() != [[0.0, 1.0], [0.0, 0.0]]:
-            raise NotSupported(f"{self!r} supports only simple shear flows, got {flow.kind!r}")
+        pattern = np.asarray(flow.shape, dtype=float).tolist()
+        if pattern not in (SHEAR_PATTERN, EXTENSION_PATTERN):
+            raise NotSupported(f"{self!r} supports only simple shear and planar extension "
+                               f"along the axes, got {flow.kind!r} with shape {flow.shape!r}")
         times = np.asarray(times, dtype=float)
         if (
             times.ndim != 1
@@ -259,6 +299,8 @@ class VertexModel(Material):
             rest_info = resumed[3].get("rest_state")
         else:
             tissue, relax = self.rest_state()
+            if pattern == EXTENSION_PATTERN:
+                tissue = kraynik_reinelt_tissue(tissue)
             system = System(tissue, self.physics)
             rest_info = {"converged": relax.converged, "fire_steps": relax.steps}
         header["rest_state"] = rest_info
@@ -315,11 +357,12 @@ class VertexModel(Material):
         checkpoint: str | Path | None = None,
         **run_options,
     ) -> SteadyState:
-        """Steady shear state measured from a startup run to ``strain``.
+        """Steady state measured from a startup run to ``strain``.
 
         The run is output at ``n`` equally spaced strains.  The steady window starts where
         automated equilibration detection (:func:`~rheoframe.models.vertex.steady.steady_window`,
-        pymbar's ``detect_equilibration``) puts the end of the transient of the shear stress:
+        pymbar's ``detect_equilibration``) puts the end of the transient of the shear stress
+        (of ``stress_xx - stress_yy`` in planar extension):
         the loading ramp and the overshoot are discarded.  The steady values are window
         averages; ``stress_error`` is their standard error from the statistical inefficiency
         (integrated autocorrelation time) of each stress component over the window.
@@ -327,9 +370,9 @@ class VertexModel(Material):
         Parameters
         ----------
         flow : Flow
-            Simple shear with a nonzero rate.
+            Simple shear or planar extension with a nonzero rate.
         strain : float
-            Total strain of the run (finite, > 0).
+            Total strain of the run (finite, > 0): shear or Hencky strain.
         n : int
             Number of outputs (>= 20).
         progress : bool
@@ -345,7 +388,8 @@ class VertexModel(Material):
         SteadyState
             ``stress`` and ``stress_error`` (2, 2); fields ``perimeter``, ``orientation``
             (and ``orientation_<name>``), ``energy``, ``t1_rate`` (T1s per cell per unit
-            strain), ``transient_strain`` (strain at the window start), ``window_samples``.
+            (Hencky) strain), ``transient_strain`` (strain at the window start),
+            ``window_samples``.
         """
         if flow.rate == 0 or flow.frequency is not None or isinstance(flow, FlowHistory):
             raise ValueError("steady_state needs a steady flow with a nonzero shear rate")
@@ -360,7 +404,9 @@ class VertexModel(Material):
         response = self.respond(
             flow, times, progress=progress, checkpoint=checkpoint, **run_options
         )
-        start = steady_window(response.shear_stress)
+        extension = np.asarray(flow.shape, dtype=float).tolist() == EXTENSION_PATTERN
+        start = steady_window(response.first_normal_stress_difference if extension
+                              else response.shear_stress)
         window = slice(start, None)
         sig, sig_err = window_mean(response.stress[window])
         t1 = response["t1_count"]

@@ -33,6 +33,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._jit import kernel
+from .box import affine, cell_at
 from .energy import compute_forces, vertex_force
 from .geometry import cell_edge, min_image, wrap_positions
 from .rkc import rkc_accept, rkc_h_max, rkc_reject, rkc_shorter, rkc_stages, rkc_start, rkc_try
@@ -100,7 +101,7 @@ def _patch(mesh, e2, tol2, mark, cmark):
 
 
 @kernel
-def _patch_velocity(mesh, lx, ly, offset, targets, patch, cells, pressure, tension, inv_zeta,
+def _patch_velocity(mesh, lat, box, targets, patch, cells, pressure, tension, inv_zeta,
                     gd, out):  # fmt: skip
     """Velocities of the patch vertices into ``out`` (n_patch, 2) from the areas and
     perimeters of ``cells``; False if a cell has inverted or a force is not finite.
@@ -110,7 +111,7 @@ def _patch_velocity(mesh, lx, ly, offset, targets, patch, cells, pressure, tensi
         n = mesh.cell_sides[c]
         rx = ry = a = p = 0.0
         for k in range(n):
-            dx, dy = cell_edge(pos, mesh.cell_vertices, c, k, n, lx, ly, offset)
+            dx, dy = cell_edge(pos, mesh.cell_vertices, c, k, n, box)
             a += rx * dy - dx * ry
             p += np.sqrt(dx * dx + dy * dy)
             rx += dx
@@ -121,17 +122,18 @@ def _patch_velocity(mesh, lx, ly, offset, targets, patch, cells, pressure, tensi
         tension[c] = targets.k_perimeter * (p - targets.perimeter0[c])
     for i in range(patch.shape[0]):
         v = patch[i]
-        fx, fy, _ = vertex_force(pos, mesh.vertex_neighbors, mesh.vertex_cells, v, lx, ly, offset,
+        fx, fy, _ = vertex_force(pos, mesh.vertex_neighbors, mesh.vertex_cells, v, box,
                                  pressure, tension)  # fmt: skip
         if not (np.isfinite(fx) and np.isfinite(fy)):
             return False
-        out[i, 0] = fx * inv_zeta + gd * pos[v, 1]
-        out[i, 1] = fy * inv_zeta
+        ux, uy = affine(lat, pos[v, 0], pos[v, 1])
+        out[i, 0] = fx * inv_zeta + gd * ux
+        out[i, 1] = fy * inv_zeta + gd * uy
     return True
 
 
 @kernel
-def _short_edges(mesh, lx, ly, offset, patch, mark, l_c):
+def _short_edges(mesh, box, patch, mark, l_c):
     """Number of edges at a patch vertex shorter than ``l_c``."""
     pos = mesh.pos
     count = 0
@@ -140,13 +142,13 @@ def _short_edges(mesh, lx, ly, offset, patch, mark, l_c):
             b = mesh.vertex_neighbors[a, k]
             if mark[b] == 1 and b < a:
                 continue
-            dx, dy = min_image(pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1], lx, ly, offset)
+            dx, dy = min_image(pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1], box)
             count += dx * dx + dy * dy < l_c * l_c
     return count
 
 
 @kernel
-def _substep_patch(mesh, lx, ly, targets, inv_zeta, tol, l_c, strain, time, h, rate, frequency,
+def _substep_patch(mesh, lat, targets, inv_zeta, tol, l_c, strain, time, h, rate, frequency,
                    x0, v0, x1, patch, outer, cells, mark, budget):  # fmt: skip
     """Heun-Euler substeps of the patch over ``[time, time + h]``, the outer vertices on the
     line from ``x0`` to ``x1``; leaves the patch's unwrapped end positions in ``mesh.pos``.
@@ -166,7 +168,7 @@ def _substep_patch(mesh, lx, ly, targets, inv_zeta, tol, l_c, strain, time, h, r
         pos[v, 0], pos[v, 1] = x0[v, 0], x0[v, 1]
     for v in outer:
         pos[v, 0], pos[v, 1] = x0[v, 0], x0[v, 1]
-    short = _short_edges(mesh, lx, ly, (strain * ly) % lx, patch, mark, l_c)
+    short = _short_edges(mesh, cell_at(lat, strain), patch, mark, l_c)
     tau, hs, rejected, tries = 0.0, h, False, 0
     while tau < h:
         tries += 1
@@ -183,9 +185,9 @@ def _substep_patch(mesh, lx, ly, targets, inv_zeta, tol, l_c, strain, time, h, r
             pos[patch[i], 0] = xp[i, 0] + hh * vp[i, 0]
             pos[patch[i], 1] = xp[i, 1] + hh * vp[i, 1]
         s1, gd1 = strain_at(strain, time, time + theta, rate, frequency)
-        offset1 = (s1 * ly) % lx
+        box1 = cell_at(lat, s1)
         err = np.inf
-        if _patch_velocity(mesh, lx, ly, offset1, targets, patch, cells, pressure, tension,
+        if _patch_velocity(mesh, lat, box1, targets, patch, cells, pressure, tension,
                            inv_zeta, gd1, vq):  # fmt: skip
             err2 = 0.0
             for i in range(n):
@@ -202,7 +204,7 @@ def _substep_patch(mesh, lx, ly, targets, inv_zeta, tol, l_c, strain, time, h, r
             for i in range(n):
                 xp[i, 0], xp[i, 1] = pos[patch[i], 0], pos[patch[i], 1]
                 vp[i, 0], vp[i, 1] = vq[i, 0], vq[i, 1]
-            now = _short_edges(mesh, lx, ly, offset1, patch, mark, l_c)
+            now = _short_edges(mesh, box1, patch, mark, l_c)
             if now > short and tau < h:
                 return tau
             short = now
@@ -214,7 +216,7 @@ def _substep_patch(mesh, lx, ly, targets, inv_zeta, tol, l_c, strain, time, h, r
 
 @kernel
 def step_multirate(
-    mesh, lx, ly, targets, rule, work, options, strain, time, t_end, rate, frequency, lmin,
+    mesh, lat, targets, rule, work, options, strain, time, t_end, rate, frequency, lmin,
     fmax, amin, control, scratch,
 ):  # fmt: skip
     """One accepted multirate step (see the module docstring); ``control`` and ``scratch``
@@ -225,7 +227,7 @@ def step_multirate(
     pos = mesh.pos
     nv = pos.shape[0]
     x0, v0, yj, e2 = scratch[0], scratch[1], scratch[3], scratch[5][:, 0]
-    gd0, cap, rho = rkc_start(mesh, lx, ly, targets, rule, work, options, strain, time, rate,
+    gd0, cap, rho = rkc_start(mesh, lat, targets, rule, work, options, strain, time, rate,
                               frequency, control, scratch)  # fmt: skip
     natural = control[0]
     dt = min(natural, cap)
@@ -240,7 +242,7 @@ def step_multirate(
             return strain, time, lmin, fmax, amin, STALLED
         s = rkc_stages(h, rho)
         err, strain1, lmin, fmax, amin = rkc_try(
-            mesh, lx, ly, targets, work, inv_zeta, strain, time, h, rate, frequency, s,
+            mesh, lat, targets, work, inv_zeta, strain, time, h, rate, frequency, s,
             scratch, lmin, fmax, amin,
         )  # fmt: skip
         covered = h
@@ -250,14 +252,14 @@ def step_multirate(
             too_large = patch.shape[0] > MAX_PATCH * nv
             if not too_large:
                 covered = _substep_patch(
-                    mesh, lx, ly, targets, inv_zeta, tol, rule.l_c, strain, time, h, rate,
+                    mesh, lat, targets, inv_zeta, tol, rule.l_c, strain, time, h, rate,
                     frequency, x0, v0, yj, patch, outer, cells, mark, s * nv // patch.shape[0],
                 )  # fmt: skip
                 if covered < 0.0:  # dearer than the step: the plain rkc step is judged
                     for v in range(nv):
                         if mark[v] != 0:
                             pos[v, 0], pos[v, 1] = yj[v, 0], yj[v, 1]
-                    wrap_positions(pos, lx, ly, (strain1 * ly) % lx)
+                    wrap_positions(pos, cell_at(lat, strain1))
                     covered = h
                 elif covered > 0.0:
                     substepped = True
@@ -271,9 +273,9 @@ def step_multirate(
                     if covered < h:
                         last = False
                         strain1, _ = strain_at(strain, time, time + covered, rate, frequency)
-                    wrap_positions(pos, lx, ly, (strain1 * ly) % lx)
+                    wrap_positions(pos, cell_at(lat, strain1))
                     lmin, fmax, amin = compute_forces(
-                        mesh, lx, ly, (strain1 * ly) % lx, targets, work
+                        mesh, cell_at(lat, strain1), targets, work
                     )
                     if not (np.isfinite(fmax) and amin > 0.0):
                         err = np.inf
@@ -285,6 +287,6 @@ def step_multirate(
                        natural if cap < natural else 0.0)  # fmt: skip
             return strain1, t_end if last else time + covered, lmin, fmax, amin, OK
         dt = 0.5 * h if too_large else rkc_shorter(h, err, tol)
-        rho = rkc_reject(mesh, lx, ly, targets, work, inv_zeta, strain, gd0, rho, rejected,
+        rho = rkc_reject(mesh, lat, targets, work, inv_zeta, strain, gd0, rho, rejected,
                          control, scratch)  # fmt: skip
         rejected = True

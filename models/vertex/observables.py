@@ -73,7 +73,7 @@ def geometry(system: System) -> Geometry:
     t = system.tissue
     n = t.n_cells
     out = Geometry(np.empty(n), np.empty(n), np.empty((n, 2, 2)))
-    cell_shapes(t.positions, t.cell_vertices, t.cell_sides, t.box[0], t.box[1], t.offset, *out)
+    cell_shapes(t.positions, t.cell_vertices, t.cell_sides, t.cell, *out)
     return out
 
 
@@ -116,7 +116,7 @@ def shape_index(system: System) -> float:
 
 
 @kernel
-def _virial(pos, cell_vertices, cell_sides, lx, ly, offset, pressure, tension):
+def _virial(pos, cell_vertices, cell_sides, box, pressure, tension):
     out = np.zeros((cell_sides.shape[0], 2, 2))
     for c in prange(cell_sides.shape[0]):
         n = cell_sides[c]
@@ -124,7 +124,7 @@ def _virial(pos, cell_vertices, cell_sides, lx, ly, offset, pressure, tension):
         for k in range(1, n):
             i = cell_vertices[c, k - 1]
             j = cell_vertices[c, k]
-            dx, dy = min_image(pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], lx, ly, offset)
+            dx, dy = min_image(pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], box)
             r[k, 0] = r[k - 1, 0] + dx
             r[k, 1] = r[k - 1, 1] + dy
         for k in range(n):
@@ -153,7 +153,7 @@ def virial_stress(system: System) -> np.ndarray:
     t, k = system.tissue, system.targets
     g = geometry(system)
     per_cell = _virial(
-        t.positions, t.cell_vertices, t.cell_sides, t.box[0], t.box[1], t.offset,
+        t.positions, t.cell_vertices, t.cell_sides, t.cell,
         k.k_area * (g.area - k.area0), k.k_perimeter * (g.perimeter - k.perimeter0),
     )  # fmt: skip
     return per_cell.sum(axis=0) / t.n_vertices

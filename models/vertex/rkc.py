@@ -36,6 +36,7 @@ import numpy as np
 from numba import njit
 
 from ._jit import kernel
+from .box import affine, cell_at
 from .energy import compute_forces
 from .geometry import step_cap, wrap_positions
 from .stepping import MIN_STEP, OK, STALLED, land, start_step, strain_at
@@ -47,22 +48,23 @@ _RHO_EVERY = 25
 
 
 @kernel
-def _velocity(mesh, lx, ly, strain, gd, targets, work, inv_zeta, ypos, out):
-    """Velocity ``F / zeta + gd y x_hat`` at ``mesh.pos`` into ``out``; the affine term uses
-    ``ypos[:, 1]`` (the unwrapped positions).  Returns ``ok`` (finite, no inverted cell).
+def _velocity(mesh, lat, strain, gd, targets, work, inv_zeta, ypos, out):
+    """Velocity ``F / zeta + L x`` at ``mesh.pos`` into ``out``; the affine term uses
+    ``ypos`` (the unwrapped positions).  Returns ``ok`` (finite, no inverted cell).
     """
-    lmin, fmax, amin = compute_forces(mesh, lx, ly, (strain * ly) % lx, targets, work)
+    lmin, fmax, amin = compute_forces(mesh, cell_at(lat, strain), targets, work)
     if not (np.isfinite(fmax) and amin > 0.0):
         return False
     force = work.force
     for v in range(out.shape[0]):
-        out[v, 0] = force[v, 0] * inv_zeta + gd * ypos[v, 1]
-        out[v, 1] = force[v, 1] * inv_zeta
+        ux, uy = affine(lat, ypos[v, 0], ypos[v, 1])
+        out[v, 0] = force[v, 0] * inv_zeta + gd * ux
+        out[v, 1] = force[v, 1] * inv_zeta + gd * uy
     return True
 
 
 @kernel
-def _spectral_radius(mesh, lx, ly, strain, gd, targets, work, inv_zeta, x0, v0, z, dz, w):
+def _spectral_radius(mesh, lat, strain, gd, targets, work, inv_zeta, x0, v0, z, dz, w):
     """Largest |eigenvalue| of the velocity Jacobian at ``x0`` (``v0 = v(x0)``), by a
     nonlinear power iteration from ``z``; leaves ``mesh.pos = x0``.
     """
@@ -79,7 +81,7 @@ def _spectral_radius(mesh, lx, ly, strain, gd, targets, work, inv_zeta, x0, v0, 
         for v in range(nv):
             pos[v, 0] = x0[v, 0] + dz[v, 0]
             pos[v, 1] = x0[v, 1] + dz[v, 1]
-        if not _velocity(mesh, lx, ly, strain, gd, targets, work, inv_zeta, pos, w):
+        if not _velocity(mesh, lat, strain, gd, targets, work, inv_zeta, pos, w):
             break
         num = den = amp = 0.0
         for v in range(nv):
@@ -105,7 +107,7 @@ def _spectral_radius(mesh, lx, ly, strain, gd, targets, work, inv_zeta, x0, v0, 
 
 
 @kernel
-def rkc_start(mesh, lx, ly, targets, rule, work, options, strain, time, rate, frequency,
+def rkc_start(mesh, lat, targets, rule, work, options, strain, time, rate, frequency,
               control, scratch):  # fmt: skip
     """Start of an RKC step: the start positions and velocities into ``scratch[0:2]``, the
     rho estimate (renewed when its age is up); returns ``(gd0, cap, rho)`` with ``cap`` the
@@ -114,13 +116,13 @@ def rkc_start(mesh, lx, ly, targets, rule, work, options, strain, time, rate, fr
     inv_zeta = 1.0 / options.zeta
     force = work.force
     gd0 = rate * np.cos(frequency * time) if frequency > 0.0 else rate
-    start_step(mesh.pos, force, inv_zeta, gd0, scratch[0], scratch[1])
-    cap = step_cap(mesh, lx, ly, (strain * ly) % lx, force, inv_zeta, gd0,
+    start_step(mesh.pos, force, inv_zeta, gd0, lat, scratch[0], scratch[1])
+    cap = step_cap(mesh, lat, strain, force, inv_zeta, gd0,
                    options.move_fraction, rule.l_c)  # fmt: skip
     rho = control[1]
     if control[2] <= 0:
         work.counters[3] += 1
-        rho = _spectral_radius(mesh, lx, ly, strain, gd0, targets, work, inv_zeta, scratch[0],
+        rho = _spectral_radius(mesh, lat, strain, gd0, targets, work, inv_zeta, scratch[0],
                                scratch[1], scratch[6], scratch[5], scratch[4])  # fmt: skip
         control[2] = _RHO_EVERY
     return gd0, cap, rho
@@ -139,7 +141,7 @@ def rkc_h_max(rho):
 
 
 @kernel
-def rkc_try(mesh, lx, ly, targets, work, inv_zeta, strain, time, h, rate, frequency, s,
+def rkc_try(mesh, lat, targets, work, inv_zeta, strain, time, h, rate, frequency, s,
             scratch, lmin, fmax, amin):  # fmt: skip
     """An RKC step of ``h`` (``s`` stages) from ``scratch[0:2]``: ``mesh.pos`` the wrapped end
     positions with their forces in ``work``, ``scratch[3]`` the unwrapped ones and
@@ -151,7 +153,7 @@ def rkc_try(mesh, lx, ly, targets, work, inv_zeta, strain, time, h, rate, freque
     x0, v0, yj, e2 = scratch[0], scratch[1], scratch[3], scratch[5][:, 0]
     force = work.force
     ok = _rkc_step(
-        mesh, lx, ly, targets, work, inv_zeta, strain, time, h, rate, frequency, s,
+        mesh, lat, targets, work, inv_zeta, strain, time, h, rate, frequency, s,
         x0, v0, scratch[2], scratch[4],
     )  # fmt: skip
     strain1, gd1 = strain_at(strain, time, time + h, rate, frequency)
@@ -159,18 +161,20 @@ def rkc_try(mesh, lx, ly, targets, work, inv_zeta, strain, time, h, rate, freque
     for v in range(pos.shape[0]):
         yj[v, 0] = pos[v, 0]
         yj[v, 1] = pos[v, 1]
-    wrap_positions(pos, lx, ly, (strain1 * ly) % lx)
+    box1 = cell_at(lat, strain1)
+    wrap_positions(pos, box1)
     err = np.inf
     if ok:
-        lmin, fmax, amin = compute_forces(mesh, lx, ly, (strain1 * ly) % lx, targets, work)
+        lmin, fmax, amin = compute_forces(mesh, box1, targets, work)
         if np.isfinite(fmax) and amin > 0.0:
             err2 = 0.0
             for v in range(pos.shape[0]):
+                ux, uy = affine(lat, yj[v, 0], yj[v, 1])
                 ex = 0.8 * (x0[v, 0] - yj[v, 0]) + 0.4 * h * (
-                    v0[v, 0] + force[v, 0] * inv_zeta + gd1 * yj[v, 1]
+                    v0[v, 0] + force[v, 0] * inv_zeta + gd1 * ux
                 )
                 ey = 0.8 * (x0[v, 1] - yj[v, 1]) + 0.4 * h * (
-                    v0[v, 1] + force[v, 1] * inv_zeta
+                    v0[v, 1] + force[v, 1] * inv_zeta + gd1 * uy
                 )
                 e2[v] = ex * ex + ey * ey
                 err2 = max(err2, e2[v])
@@ -193,7 +197,7 @@ def rkc_accept(control, dt, h, last, err, tol, rejected, rho, floor):
 
 
 @kernel
-def rkc_reject(mesh, lx, ly, targets, work, inv_zeta, strain, gd0, rho, rejected, control,
+def rkc_reject(mesh, lat, targets, work, inv_zeta, strain, gd0, rho, rejected, control,
                scratch):  # fmt: skip
     """Undo a rejected step (back to ``scratch[0]``); after the first rejection of a step
     ``rho`` is estimated again (the instability may come from an underestimate).  Returns
@@ -206,7 +210,7 @@ def rkc_reject(mesh, lx, ly, targets, work, inv_zeta, strain, gd0, rho, rejected
         pos[v, 1] = x0[v, 1]
     if not rejected:
         work.counters[3] += 1
-        rho = _spectral_radius(mesh, lx, ly, strain, gd0, targets, work, inv_zeta, x0,
+        rho = _spectral_radius(mesh, lat, strain, gd0, targets, work, inv_zeta, x0,
                                scratch[1], scratch[6], scratch[5], scratch[4])  # fmt: skip
         control[2] = _RHO_EVERY
     return rho
@@ -220,7 +224,7 @@ def rkc_shorter(h, err, tol):
 
 @kernel
 def step_rkc(
-    mesh, lx, ly, targets, rule, work, options, strain, time, t_end, rate, frequency, lmin,
+    mesh, lat, targets, rule, work, options, strain, time, t_end, rate, frequency, lmin,
     fmax, amin, control, scratch,
 ):  # fmt: skip
     """One accepted error-controlled RKC2 step (retried until its error is below ``tol``).
@@ -232,7 +236,7 @@ def step_rkc(
     """
     inv_zeta = 1.0 / options.zeta
     tol = options.tol
-    gd0, cap, rho = rkc_start(mesh, lx, ly, targets, rule, work, options, strain, time, rate,
+    gd0, cap, rho = rkc_start(mesh, lat, targets, rule, work, options, strain, time, rate,
                               frequency, control, scratch)  # fmt: skip
     dt = min(control[0], cap)
     rejected = False
@@ -243,21 +247,21 @@ def step_rkc(
             control[0], control[1] = dt, rho
             return strain, time, lmin, fmax, amin, STALLED
         err, strain1, lmin, fmax, amin = rkc_try(
-            mesh, lx, ly, targets, work, inv_zeta, strain, time, h, rate, frequency,
+            mesh, lat, targets, work, inv_zeta, strain, time, h, rate, frequency,
             rkc_stages(h, rho), scratch, lmin, fmax, amin,
         )  # fmt: skip
         if err <= tol:
             rkc_accept(control, dt, h, last, err, tol, rejected, rho, 0.0)
             return strain1, t_end if last else time + h, lmin, fmax, amin, OK
         dt = rkc_shorter(h, err, tol)
-        rho = rkc_reject(mesh, lx, ly, targets, work, inv_zeta, strain, gd0, rho, rejected,
+        rho = rkc_reject(mesh, lat, targets, work, inv_zeta, strain, gd0, rho, rejected,
                          control, scratch)  # fmt: skip
         rejected = True
 
 
 @kernel
 def _rkc_step(
-    mesh, lx, ly, targets, work, inv_zeta, strain, time, h, rate, frequency, s, x0, v0,
+    mesh, lat, targets, work, inv_zeta, strain, time, h, rate, frequency, s, x0, v0,
     yjm2, fj,
 ):  # fmt: skip
     """One damped RKC2 step of ``s`` stages from ``(x0, v0)``; leaves ``x_n+1`` (unwrapped)
@@ -290,7 +294,7 @@ def _rkc_step(
         nu = -bj / bjm2
         mus = mu * w1 / w0
         stage_strain, gd = strain_at(strain, time, time + h * thjm1, rate, frequency)
-        if not _velocity(mesh, lx, ly, stage_strain, gd, targets, work, inv_zeta, pos, fj):
+        if not _velocity(mesh, lat, stage_strain, gd, targets, work, inv_zeta, pos, fj):
             return False
         c0 = 1.0 - mu - nu
         for v in range(nv):

@@ -3,7 +3,7 @@
 
 A scheme is one step kernel; the loop around it (T1 pass at the step start, checks, step
 count, landing) is :func:`~rheoframe.models.vertex.dynamics.advance`'s one compiled driver.
-A step kernel takes ``(mesh, lx, ly, targets, rule, work, options, strain, time, t_end, rate,
+A step kernel takes ``(mesh, lat, targets, rule, work, options, strain, time, t_end, rate,
 frequency, lmin, fmax, control, scratch)``: the configuration with its forces at ``time``
 (``work``; ``lmin``, ``fmax`` from them, every T1 resolved), the
 :class:`~rheoframe.models.vertex.state.Stepping` options, the controller state ``control``
@@ -19,6 +19,7 @@ import numpy as np
 from numba import njit
 
 from ._jit import kernel
+from .box import affine
 
 __all__ = ["OK", "INVERTED", "NONFINITE", "STALLED", "MIN_STEP", "land", "strain_at",
            "start_step"]
@@ -49,12 +50,13 @@ def strain_at(strain, time, t, rate, frequency):
 
 
 @kernel
-def start_step(pos, force, inv_zeta, gd, x0, v0):
-    """Keep the start positions in ``x0`` and the velocities ``F / zeta + gd y x_hat`` in
-    ``v0`` (both (N_v, 2)).
+def start_step(pos, force, inv_zeta, gd, lat, x0, v0):
+    """Keep the start positions in ``x0`` and the velocities ``F / zeta + L x`` (``L`` the
+    rate ``gd`` times the flow of lattice ``lat``) in ``v0`` (both (N_v, 2)).
     """
     for v in range(pos.shape[0]):
         x0[v, 0] = pos[v, 0]
         x0[v, 1] = pos[v, 1]
-        v0[v, 0] = force[v, 0] * inv_zeta + gd * pos[v, 1]
-        v0[v, 1] = force[v, 1] * inv_zeta
+        ux, uy = affine(lat, pos[v, 0], pos[v, 1])
+        v0[v, 0] = force[v, 0] * inv_zeta + gd * ux
+        v0[v, 1] = force[v, 1] * inv_zeta + gd * uy

@@ -114,7 +114,7 @@ class System:
     def compute(self) -> tuple[float, float, float]:
         """Evaluate areas, perimeters and forces; returns ``(l_min, F_max, A_min)``."""
         t = self.tissue
-        return compute_forces(self.mesh, t.box[0], t.box[1], t.offset, self.targets, self.work)
+        return compute_forces(self.mesh, t.cell, self.targets, self.work)
 
     def energy(self) -> float:
         """Total energy ``E`` of the current configuration (recomputes the geometry)."""

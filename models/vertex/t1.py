@@ -32,7 +32,7 @@ from numba import njit
 
 from ._jit import kernel
 from .energy import compute_forces
-from .geometry import min_image
+from .geometry import min_image, wrapped
 from .state import Mesh, T1Rule, Targets, Work
 from .tiling import MAX_SIDES
 
@@ -70,7 +70,7 @@ def _insert_before(
 
 
 @njit(cache=True)
-def _cell_energy(pos, cell_vertices, cell_sides, c, lx, ly, offset, targets) -> tuple:
+def _cell_energy(pos, cell_vertices, cell_sides, c, box, targets) -> tuple:
     """``(A_c, E_c)``: area and energy ``1/2 [kA (A - A0)^2 + kP (P - P0)^2]`` of cell ``c``."""
     n = cell_sides[c]
     prev = cell_vertices[c, 0]
@@ -80,7 +80,7 @@ def _cell_energy(pos, cell_vertices, cell_sides, c, lx, ly, offset, targets) -> 
     p = 0.0
     for k in range(n):
         nxt = cell_vertices[c, (k + 1) % n]
-        dx, dy = min_image(pos[nxt, 0] - pos[prev, 0], pos[nxt, 1] - pos[prev, 1], lx, ly, offset)
+        dx, dy = min_image(pos[nxt, 0] - pos[prev, 0], pos[nxt, 1] - pos[prev, 1], box)
         a += rx * dy - dx * ry
         p += np.sqrt(dx * dx + dy * dy)
         rx += dx
@@ -93,21 +93,14 @@ def _cell_energy(pos, cell_vertices, cell_sides, c, lx, ly, offset, targets) -> 
 
 
 @njit(cache=True)
-def _place(pos, v, x, y, lx, ly, offset) -> None:
-    n = np.floor(y / ly)
-    y -= n * ly
-    x -= n * offset
-    x -= np.floor(x / lx) * lx
-    pos[v, 0] = x if x < lx else x - lx
-    pos[v, 1] = y if y < ly else y - ly
+def _place(pos, v, x, y, box) -> None:
+    pos[v, 0], pos[v, 1] = wrapped(x, y, box)
 
 
 @njit(cache=True)
 def t1_pass(
     mesh: Mesh,
-    lx: float,
-    ly: float,
-    offset: float,
+    box: tuple,
     targets: Targets,
     rule: T1Rule,
     stamp: np.ndarray,
@@ -138,7 +131,7 @@ def t1_pass(
             b = vertex_neighbors[a, j]
             if b < a:
                 continue
-            dx, dy = min_image(pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1], lx, ly, offset)
+            dx, dy = min_image(pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1], box)
             length = np.sqrt(dx * dx + dy * dy)
             if length >= l_c:
                 continue
@@ -179,7 +172,7 @@ def t1_pass(
             e_before = 0.0
             for c in cells:
                 e_before += _cell_energy(
-                    pos, cell_vertices, cell_sides, c, lx, ly, offset, targets
+                    pos, cell_vertices, cell_sides, c, box, targets
                 )[1]
             old_cv = np.empty((4, cell_vertices.shape[1]), dtype=cell_vertices.dtype)
             old_cs = np.empty(4, dtype=cell_sides.dtype)
@@ -195,8 +188,8 @@ def t1_pass(
             else:
                 px = 0.0
                 py = 1.0
-            _place(pos, a, mx + 0.5 * l_new * px, my + 0.5 * l_new * py, lx, ly, offset)
-            _place(pos, b, mx - 0.5 * l_new * px, my - 0.5 * l_new * py, lx, ly, offset)
+            _place(pos, a, mx + 0.5 * l_new * px, my + 0.5 * l_new * py, box)
+            _place(pos, b, mx - 0.5 * l_new * px, my - 0.5 * l_new * py, box)
             # new topology
             vertex_neighbors[a, 0] = b
             vertex_neighbors[a, 1] = b2
@@ -220,7 +213,7 @@ def t1_pass(
             e_after = 0.0
             for c in cells:
                 area, e_cell = _cell_energy(
-                    pos, cell_vertices, cell_sides, c, lx, ly, offset, targets
+                    pos, cell_vertices, cell_sides, c, box, targets
                 )
                 e_after += e_cell
                 if area <= 0.0:
@@ -251,9 +244,7 @@ def t1_pass(
 @kernel
 def resolve_t1(
     mesh: Mesh,
-    lx: float,
-    ly: float,
-    offset: float,
+    box: tuple,
     targets: Targets,
     rule: T1Rule,
     work: Work,
@@ -272,19 +263,17 @@ def resolve_t1(
     if lmin < rule.l_c and amin > 0.0 and np.isfinite(fmax):
         pass_id += 1
         n_t1 = t1_pass(
-            mesh, lx, ly, offset, targets, rule, work.stamp, pass_id, work.counters, work.shortest
+            mesh, box, targets, rule, work.stamp, pass_id, work.counters, work.shortest
         )
         if n_t1 > 0:
-            lmin, fmax, amin = compute_forces(mesh, lx, ly, offset, targets, work)
+            lmin, fmax, amin = compute_forces(mesh, box, targets, work)
     return lmin, fmax, amin, n_t1, pass_id
 
 
 @kernel
 def relax_topology(
     mesh: Mesh,
-    lx: float,
-    ly: float,
-    offset: float,
+    box: tuple,
     targets: Targets,
     rule: T1Rule,
     work: Work,
@@ -295,5 +284,5 @@ def relax_topology(
     Returns ``(l_min, F_max, A_min, n_t1, pass_id)`` for the final configuration (see
     :func:`~rheoframe.models.vertex.energy.compute_forces`).
     """
-    lmin, fmax, amin = compute_forces(mesh, lx, ly, offset, targets, work)
-    return resolve_t1(mesh, lx, ly, offset, targets, rule, work, pass_id, lmin, fmax, amin)
+    lmin, fmax, amin = compute_forces(mesh, box, targets, work)
+    return resolve_t1(mesh, box, targets, rule, work, pass_id, lmin, fmax, amin)

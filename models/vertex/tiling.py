@@ -1,7 +1,8 @@
 """Periodic tilings and their trivalent, fixed-degree topology.
 
 A :class:`Tissue` is the complete configuration of a vertex model: wrapped vertex positions,
-the topology tables, the periodic box and the accumulated Lees-Edwards shear strain.
+the topology tables, the periodic box (a lattice the flow deforms,
+:mod:`~rheoframe.models.vertex.box`) and the accumulated strain.
 
 Topology layout (all ``int64``):
 
@@ -26,6 +27,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.spatial import Voronoi, cKDTree
 
+from .box import Lattice, cell_at, lees_edwards
+from .geometry import wrap_positions
+
 __all__ = [
     "MAX_SIDES",
     "TISSUE_ARRAYS",
@@ -34,6 +38,7 @@ __all__ = [
     "hexagonal_tiling",
     "voronoi_tiling",
     "check_topology",
+    "rotated",
 ]
 
 MAX_SIDES = 20
@@ -58,15 +63,21 @@ class Tissue:
     Attributes
     ----------
     positions : ndarray, shape (N_v, 2)
-        Vertex positions wrapped into the box ``[0, L_x) x [0, L_y)``, in length units.
+        Vertex positions wrapped into the primary cell of the box (``[0, L_x) x [0, L_y)``
+        under Lees-Edwards), in length units.
     cell_vertices, cell_sides, vertex_neighbors, vertex_cells : ndarray of int64
         Topology tables, see the module docstring.
     box : ndarray, shape (2,)
-        Box side lengths ``(L_x, L_y)``.
+        Box side lengths ``(L_x, L_y)`` at strain 0 (before a Kraynik-Reinelt box is turned to
+        its angle); ``L_x L_y`` is the box area at every strain.
     cell_types : ndarray of int64, shape (N_c,)
         Cell type index (0 or 1 for the bidisperse tiling).
     strain : float
-        Accumulated shear strain ``gamma``; the Lees-Edwards offset is ``gamma L_y mod L_x``.
+        Accumulated strain of the flow: shear strain ``gamma`` (the Lees-Edwards offset is
+        ``gamma L_y mod L_x``) or Hencky strain.
+    lattice : Lattice
+        The box's reference lattice and the flow pattern that deforms it; default (None) the
+        Lees-Edwards box of ``box``.
     """
 
     positions: np.ndarray
@@ -77,6 +88,11 @@ class Tissue:
     box: np.ndarray
     cell_types: np.ndarray
     strain: float = 0.0
+    lattice: Lattice | None = None
+
+    def __post_init__(self) -> None:
+        if self.lattice is None:
+            self.lattice = lees_edwards(*self.box)
 
     @property
     def n_cells(self) -> int:
@@ -97,6 +113,13 @@ class Tissue:
     def offset(self) -> float:
         """Lees-Edwards offset ``gamma L_y mod L_x``: an image one box up is shifted by it in x."""
         return float(np.mod(self.strain * self.box[1], self.box[0]))
+
+    @property
+    def cell(self) -> tuple:
+        """The box at the current strain, as the kernels take it (an 8-tuple,
+        :mod:`~rheoframe.models.vertex.box`).
+        """
+        return cell_at(self.lattice, self.strain)
 
     def copy(self) -> Tissue:
         """A deep copy (independent arrays)."""
@@ -273,6 +296,26 @@ def hexagonal_tiling(nx: int, ny: int, cell_area: float = 1.0) -> Tissue:
     j, i = np.meshgrid(np.arange(ny), np.arange(nx), indexing="ij")
     points = np.stack([(i + 0.5 * (j % 2) + 0.25) * d, (j + 0.5) * 1.5 * a], axis=-1)
     return voronoi_tiling(points.reshape(-1, 2), (nx * d, ny * 1.5 * a))
+
+
+def rotated(tissue: Tissue, angle: float, lattice: Lattice) -> Tissue:
+    """A copy of ``tissue`` turned by ``angle`` (radians, counter-clockwise) into the box
+    ``lattice``, which must be its box's lattice turned by the same angle; the positions are
+    wrapped into the new box's primary cell.
+    """
+    c, s = np.cos(angle), np.sin(angle)
+    turn = np.array([[c, -s], [s, c]])
+    old = np.array([[tissue.lattice.h00, tissue.lattice.h01],
+                    [tissue.lattice.h10, tissue.lattice.h11]])  # fmt: skip
+    new = np.array([[lattice.h00, lattice.h01], [lattice.h10, lattice.h11]])
+    if not np.allclose(turn @ old, new, rtol=1e-12, atol=1e-12 * np.abs(new).max()):
+        raise ValueError(f"lattice {lattice!r} is not the box {tissue.lattice!r} turned by "
+                         f"{angle:g} rad")
+    out = tissue.copy()
+    out.lattice = lattice
+    out.positions[:] = tissue.positions @ turn.T
+    wrap_positions(out.positions, out.cell)
+    return out
 
 
 def check_topology(tissue: Tissue) -> None:

@@ -18,7 +18,7 @@ from rheoframe.models.vertex.tiling import check_topology, random_tiling
 def sheared_system(n=64, seed=3, strain=0.37, p0=3.7):
     tissue = random_tiling(n, seed)
     tissue.strain = strain
-    wrap_positions(tissue.positions, tissue.box[0], tissue.box[1], tissue.offset)
+    wrap_positions(tissue.positions, tissue.cell)
     return System(tissue, VertexParameters(p0))
 
 
@@ -45,7 +45,7 @@ def test_invariants_after_every_t1_pass_at_finite_strain():
         # a large threshold forces many T1s per pass
         rule = T1Rule(l_c=0.35, l_new=0.4, energy_check=False, l_force=0.0)
         total += t1_pass(
-            system.mesh, t.box[0], t.box[1], t.offset, system.targets, rule, system.stamp,
+            system.mesh, t.cell, system.targets, rule, system.stamp,
             pass_id, system.work.counters, system.work.shortest,
         )  # fmt: skip
         assert_invariants(system)

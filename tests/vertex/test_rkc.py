@@ -53,7 +53,7 @@ def test_spectral_radius_matches_the_dense_jacobian(p0):
     v0 = _velocity_at(system, gd)
     scratch = system.scratch()
     rho = _spectral_radius(
-        system.mesh, t.box[0], t.box[1], t.strain, gd, system.targets, system.work,
+        system.mesh, t.lattice, t.strain, gd, system.targets, system.work,
         1.0 / system.parameters.zeta, x0, v0, scratch[6], scratch[5], scratch[4],
     )  # fmt: skip
     assert rho / 1.2 == pytest.approx(exact, rel=0.03)
@@ -69,7 +69,7 @@ def test_rkc_step_is_second_order():
     base = model.system()
     advance(base, 0.0, 2.0, gd)  # away from the rest state: a curved trajectory
     strain0 = base.tissue.strain
-    lx, ly = base.tissue.box
+    lattice = base.tissue.lattice
 
     def fresh():
         system = System(base.tissue.copy(), model.physics)
@@ -81,7 +81,7 @@ def test_rkc_step_is_second_order():
         v0 = _velocity_at(system, gd).copy()
         sc = system.scratch()
         ok = _rkc_step(
-            system.mesh, lx, ly, system.targets, system.work, 1.0 / model.physics.zeta,
+            system.mesh, lattice, system.targets, system.work, 1.0 / model.physics.zeta,
             strain0, 2.0, h, gd, 0.0, s, x0, v0, sc[2], sc[4],
         )  # fmt: skip
         assert ok

@@ -14,7 +14,7 @@ from rheoframe.models.vertex.tiling import check_topology, random_tiling
 
 def one_pass(system, rule, pass_id):
     t = system.tissue
-    return t1_pass(system.mesh, t.box[0], t.box[1], t.offset, system.targets, rule,
+    return t1_pass(system.mesh, t.cell, system.targets, rule,
                    system.stamp, pass_id, system.work.counters, system.work.shortest)  # fmt: skip
 
 
