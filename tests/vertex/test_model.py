@@ -6,7 +6,6 @@ import signal
 import numpy as np
 import pytest
 
-import rheoframe as rf
 from rheoframe.flow import Flow
 from rheoframe.material import Material, NotSupported, SteadyState
 from rheoframe.models.vertex import QuasistaticShear, VertexModel
@@ -34,13 +33,11 @@ def test_bad_parameters_raise(kwargs, name):
         VertexModel(**kwargs)
 
 
-def test_only_simple_shear_and_valid_times():
+def test_only_simple_shear_or_planar_extension_and_valid_times():
     model = VertexModel(3.8, n_cells=16)
     with pytest.raises(NotSupported, match=r"VertexModel\(p0=3.8, n_cells=16, seed=0\) "
-                                           r"supports only simple shear"):
-        model.respond(Flow.planar_extension(0.1), [0.0, 1.0])
-    with pytest.raises(NotSupported, match="simple shear"):
-        rf.protocols.PlanarExtension(0.1, 0.5).run(model)
+                                           r"supports only simple shear and planar extension"):
+        model.respond(Flow.simple_shear(0.1).rotated(0.5), [0.0, 1.0])
     with pytest.raises(ValueError, match="increasing"):
         model.respond(Flow.simple_shear(0.1), [1.0, 0.5])
     with pytest.raises(ValueError, match="events"):
