@@ -1,4 +1,5 @@
-"""``rheoframe vertex``: shear startup and quasistatic shear of the vertex model (CSV + PNG).
+"""``rheoframe vertex``: shear startup, startup of planar extension (Kraynik-Reinelt box) and
+quasistatic shear of the vertex model (CSV + PNG).
 
 Bad flags are argparse errors (one line naming the flag, exit status 2), checked before any
 simulation starts: ``--strain``, ``--rate``, ``--step`` finite and > 0, ``--n >= 2``,
@@ -68,11 +69,14 @@ def _seconds(text: str) -> float:
 
 
 def add_subparser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
-    """Add the ``vertex`` command (``startup``, ``quasistatic``) to an argparse subparsers set."""
+    """Add the ``vertex`` command (``startup``, ``extension``, ``quasistatic``) to an argparse
+    subparsers set.
+    """
     vertex = subparsers.add_parser("vertex", help="vertex-model simulations (CSV + PNG)")
     modes = vertex.add_subparsers(dest="mode", required=True)
     for mode, text in (
         ("startup", "shear startup at constant rate"),
+        ("extension", "startup of planar extension at constant rate (Kraynik-Reinelt box)"),
         ("quasistatic", "athermal quasistatic shear (FIRE)"),
     ):
         p = modes.add_parser(mode, help=text)
@@ -81,12 +85,13 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentPa
         p.add_argument("--p0", type=_positive_float, default=3.8,
                        help="target shape index (default 3.8)")  # fmt: skip
         p.add_argument("--strain", type=_positive_float, default=2.0,
-                       help="final strain (> 0, default 2)")  # fmt: skip
+                       help="final strain, Hencky strain for extension (> 0, default 2)")
         p.add_argument("--seed", type=_int_at_least(0), default=0, help="tiling seed (default 0)")
         p.add_argument("--out", default="out", help="output directory (default: out)")
-        if mode == "startup":
+        if mode != "quasistatic":
             p.add_argument("--rate", type=_positive_float, default=1e-2,
-                           help="shear rate (> 0, default 1e-2)")  # fmt: skip
+                           help="shear rate, or extension rate e (v_x = e x, v_y = -e y) "
+                                "(> 0, default 1e-2)")  # fmt: skip
             p.add_argument("--n", type=_int_at_least(2), default=101,
                            help="number of outputs (>= 2, default 101)")  # fmt: skip
             p.add_argument("--checkpoint", default=None, help="checkpoint file (.npz)")
@@ -108,9 +113,10 @@ def _plot(response: Response, path: Path, title: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    extension = response.flow.get("kind") == "planar_extension"
     fig, axes = plt.subplots(3, 1, figsize=(5, 8), sharex=True)
-    response.plot("shear_stress", ax=axes[0])
-    response.plot("orientation_xy", ax=axes[1])
+    response.plot("first_normal_stress_difference" if extension else "shear_stress", ax=axes[0])
+    response.plot("orientation_xx" if extension else "orientation_xy", ax=axes[1])
     response.plot("perimeter", ax=axes[2])
     axes[0].set_title(title)
     fig.tight_layout()
@@ -172,9 +178,10 @@ def _simulate(args: argparse.Namespace, model, times: np.ndarray | None) -> Resp
 
     if times is None:
         return QuasistaticShear(args.strain, args.step).run(model, progress=not args.quiet)
+    flow = Flow.planar_extension if args.mode == "extension" else Flow.simple_shear
     try:
         return model.respond(
-            Flow.simple_shear(args.rate),
+            flow(args.rate),
             times,
             progress=not args.quiet,
             checkpoint=args.checkpoint,
@@ -187,8 +194,8 @@ def _simulate(args: argparse.Namespace, model, times: np.ndarray | None) -> Resp
 
 
 def _title(args: argparse.Namespace) -> str:
-    if args.mode == "startup":
-        return f"vertex startup: p0 = {args.p0}, rate = {args.rate:g}, N_c = {args.cells}"
+    if args.mode != "quasistatic":
+        return f"vertex {args.mode}: p0 = {args.p0}, rate = {args.rate:g}, N_c = {args.cells}"
     return f"vertex quasistatic: p0 = {args.p0}, N_c = {args.cells}"
 
 
@@ -214,7 +221,7 @@ def _stopped(args: argparse.Namespace, out: Path, exc: Exception) -> str:
 
 
 def run(args: argparse.Namespace) -> tuple[Path, Path]:
-    """Run ``rheoframe vertex startup|quasistatic``; returns the CSV and PNG paths.
+    """Run ``rheoframe vertex startup|extension|quasistatic``; returns the CSV and PNG paths.
 
     Raises
     ------
@@ -229,9 +236,9 @@ def run(args: argparse.Namespace) -> tuple[Path, Path]:
         args.parser.error(f"--step must be <= --strain = {args.strain:g}, got {args.step:g}")
     if args.mode == "quasistatic" and not math.isfinite(args.strain / args.step):
         args.parser.error(f"--strain {args.strain:g} / --step {args.step:g} overflows")
-    times = _startup_times(args) if args.mode == "startup" else None
+    times = None if args.mode == "quasistatic" else _startup_times(args)
     model = _model(args)
-    if args.mode == "startup":
+    if times is not None:
         _check_startup(args)
     try:
         out = writable_directory(args.out, f"--out {args.out}")
