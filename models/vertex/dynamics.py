@@ -1,6 +1,8 @@
-"""Overdamped vertex dynamics under simple shear with Lees-Edwards boundaries.
+"""Overdamped vertex dynamics in a periodic box deformed by the flow.
 
-``dx_n/dt = F_n / zeta + gd(t) y_n x_hat``.  Four schemes (``VertexParameters.scheme``):
+``dx_n/dt = F_n / zeta + L(t) x_n``: simple shear (``gd(t) y_n x_hat``, Lees-Edwards box)
+or planar extension (``e(t) (x_n, -y_n)``, Kraynik-Reinelt box), as the tissue's
+:class:`~rheoframe.models.vertex.box.Lattice` says.  Four schemes (``VertexParameters.scheme``):
 
 ``"paper"``
     Explicit Euler with the paper's step ``dt = dt_tilde l_min / F_max`` (capped at
@@ -173,7 +175,7 @@ def advance(
     max_steps: int = 2**62,
     frequency: float = 0.0,
 ) -> tuple[float, int, int]:
-    """Integrate from ``time`` to ``t_end`` (or for ``max_steps`` steps) at shear rate ``rate``.
+    """Integrate from ``time`` to ``t_end`` (or for ``max_steps`` steps) at rate ``rate``.
 
     Parameters
     ----------
@@ -182,7 +184,8 @@ def advance(
     time, t_end : float
         Current and target time.
     rate : float
-        Shear rate ``gd`` (1/time), or its amplitude when ``frequency > 0``.
+        Shear rate ``gd`` or extension rate ``e`` (1/time, the flow of the tissue's lattice),
+        or its amplitude when ``frequency > 0``.
     max_steps : int
         Stop after this many steps even if ``t_end`` is not reached.
     frequency : float

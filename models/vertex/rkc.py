@@ -1,6 +1,6 @@
 """Second-order Runge-Kutta-Chebyshev stepping (``scheme="rkc"``) of the overdamped dynamics.
 
-``dx_n/dt = v_n(x, t) = F_n(x) / zeta + gd(t) y_n x_hat`` is stiff: explicit Euler is stable
+``dx_n/dt = v_n(x, t) = F_n(x) / zeta + L(t) x_n`` is stiff: explicit Euler is stable
 only for ``dt < 2 / rho`` with ``rho`` the spectral radius of the velocity Jacobian (about
 12-20 here), however slowly the tissue deforms.  The damped RKC2 scheme of Sommeijer, Shampine
 and Verwer (J. Comput. Appl. Math. 88, 315 (1997); damping ``eps = 2/13``) with ``s`` stages
@@ -25,8 +25,8 @@ is stable for ``dt rho <= beta(s) ~ 0.65 s^2``, so its cost per unit time falls 
   ``(1 - 1e-3) l_c`` (to first order): its T1 check comes just after it crosses ``l_c``, not
   up to one long step later.
 
-Intermediate stages are not wrapped into the box (the affine velocity ``gd y`` must see a
-continuous ``y``; the sheared minimum image handles positions slightly outside); the accepted
+Intermediate stages are not wrapped into the box (the affine velocity ``L x`` must see a
+continuous ``x``; the minimum image handles positions slightly outside); the accepted
 positions are.
 """
 
