@@ -219,3 +219,12 @@ def test_extension_resumes_bit_for_bit(tmp_path):
     assert resumed.info["resumed_from"] is not None
     np.testing.assert_array_equal(resumed.stress, full.stress)
     np.testing.assert_array_equal(resumed["t1_count"], full["t1_count"])
+
+
+def test_extensional_flow_curve_runs_on_the_vertex_model():
+    """Steady states in extension: the window is picked on S_xx - S_yy, and the T1 rate is
+    per cell per unit Hencky strain."""
+    curve = rf.protocols.ExtensionalFlowCurve([0.1], options={"strain": 4.0, "n": 41}).run(
+        VertexModel(3.8, n_cells=16, seed=0))
+    assert curve.normal_stress_difference[0] > 0
+    assert 0 < curve["transient_strain"][0] < 4.0 and curve["t1_rate"][0] > 0
