@@ -287,9 +287,9 @@ def test_refit_variants_recover_the_truth_and_resume(tmp_path, monkeypatch):
     above 1, finished variants are not refitted, and an unknown name is refused."""
     from dataclasses import replace
 
+    from rheoframe.apps import paper_variants
     from rheoframe.apps.paper_data import save_data
     from rheoframe.apps.paper_variants import refit_variants, table
-    from rheoframe.apps import paper_variants
 
     data, settings = _toy_data_dir(tmp_path)
     # rest states without noise: stage one gives p0* = 3.84 exactly, so the errors of the

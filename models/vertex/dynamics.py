@@ -1,6 +1,8 @@
-"""Overdamped vertex dynamics under simple shear with Lees-Edwards boundaries.
+"""Overdamped vertex dynamics in a periodic box deformed by the flow.
 
-``dx_n/dt = F_n / zeta + gd(t) y_n x_hat``.  Four schemes (``VertexParameters.scheme``):
+``dx_n/dt = F_n / zeta + L(t) x_n``: simple shear (``gd(t) y_n x_hat``, Lees-Edwards box)
+or planar extension (``e(t) (x_n, -y_n)``, Kraynik-Reinelt box), as the tissue's
+:class:`~rheoframe.models.vertex.box.Lattice` says.  Four schemes (``VertexParameters.scheme``):
 
 ``"paper"``
     Explicit Euler with the paper's step ``dt = dt_tilde l_min / F_max`` (capped at
@@ -48,6 +50,7 @@ import numpy as np
 from rheoframe.solvers import SolverError
 
 from ._jit import kernel
+from .box import cell_at
 from .energy import compute_forces
 from .euler import step_adaptive, step_paper
 from .geometry import unclosed_cells
@@ -126,7 +129,7 @@ SCHEMES = {"paper": 0, "adaptive": 1, "rkc": 2, "multirate": 3}
 
 @kernel
 def _drive(
-    scheme, mesh, lx, ly, targets, rule, work, options, strain, time, t_end, rate, frequency,
+    scheme, mesh, lat, targets, rule, work, options, strain, time, t_end, rate, frequency,
     max_steps, pass_id, control, scratch,
 ):  # fmt: skip
     """The stepping loop of every scheme: forces, then per step a T1 pass, the checks and
@@ -136,11 +139,10 @@ def _drive(
     steps = 0
     n_t1 = 0
     status = OK
-    lmin, fmax, amin = compute_forces(mesh, lx, ly, (strain * ly) % lx, targets, work)
+    lmin, fmax, amin = compute_forces(mesh, cell_at(lat, strain), targets, work)
     while time < t_end and steps < max_steps:
-        offset = (strain * ly) % lx
         lmin, fmax, amin, done, pass_id = resolve_t1(
-            mesh, lx, ly, offset, targets, rule, work, pass_id, lmin, fmax, amin
+            mesh, cell_at(lat, strain), targets, rule, work, pass_id, lmin, fmax, amin
         )
         n_t1 += done
         if not np.isfinite(fmax):
@@ -149,7 +151,7 @@ def _drive(
         if amin <= 0.0:
             status = INVERTED
             break
-        args = (mesh, lx, ly, targets, rule, work, options, strain, time, t_end, rate,
+        args = (mesh, lat, targets, rule, work, options, strain, time, t_end, rate,
                 frequency, lmin, fmax, amin, control, scratch)  # fmt: skip
         if scheme == 0:
             strain, time, lmin, fmax, amin, status = step_paper(*args)
@@ -173,7 +175,7 @@ def advance(
     max_steps: int = 2**62,
     frequency: float = 0.0,
 ) -> tuple[float, int, int]:
-    """Integrate from ``time`` to ``t_end`` (or for ``max_steps`` steps) at shear rate ``rate``.
+    """Integrate from ``time`` to ``t_end`` (or for ``max_steps`` steps) at rate ``rate``.
 
     Parameters
     ----------
@@ -182,7 +184,8 @@ def advance(
     time, t_end : float
         Current and target time.
     rate : float
-        Shear rate ``gd`` (1/time), or its amplitude when ``frequency > 0``.
+        Shear rate ``gd`` or extension rate ``e`` (1/time, the flow of the tissue's lattice),
+        or its amplitude when ``frequency > 0``.
     max_steps : int
         Stop after this many steps even if ``t_end`` is not reached.
     frequency : float
@@ -212,7 +215,7 @@ def advance(
                        0.0 if p.dt is None else p.dt)  # fmt: skip
     control = np.array([system.dt_next, system.rho, system.rho_age], dtype=float)
     strain, time, steps, n_t1, system.pass_id, status = _drive(
-        scheme, system.mesh, t.box[0], t.box[1], system.targets, system.rule, system.work,
+        scheme, system.mesh, t.lattice, system.targets, system.rule, system.work,
         options, t.strain, time, t_end, rate, frequency, max_steps, system.pass_id, control,
         system.scratch(),
     )  # fmt: skip
