@@ -7,7 +7,9 @@ law, the vertex model by simulation.  What else a material can do it *declares*,
 
 - flags in :class:`Capabilities`: ``restart`` (``respond(flow, times, initial=state)``, so
   protocols chain phases), ``instantaneous_step`` (:meth:`Material.instantaneous_step`, the
-  exact step limit) and ``stress_control`` (``respond(ShearStress(S0), times)``: creep);
+  exact step limit), ``stress_control`` (``respond(ShearStress(S0), times)``: creep) and
+  ``checkpoint`` (``respond(..., checkpoint=PATH, resume=True)``: runs that a sweep
+  resumes after a kill);
 - methods with defaults: :meth:`Material.steady_state` (raises :class:`NotSupported` unless
   overridden), :meth:`Material.steady_states` (one :meth:`steady_state` per rate unless
   overridden) and :meth:`Material.closed_form_steady` (``None``: no closed form).
@@ -45,11 +47,19 @@ class Capabilities:
         :meth:`Material.instantaneous_step` gives the exact state right after a step.
     stress_control : bool
         ``respond`` accepts a :class:`~rheoframe.flow.ShearStress` loading (creep).
+    checkpoint : bool
+        ``respond`` accepts the checkpoint options ``checkpoint`` (a file path, written
+        during the run), ``checkpoint_interval`` (wall seconds between writes, >= 0),
+        ``resume`` (``True``: continue from ``checkpoint`` where the file exists, the result
+        bit for bit that of an uninterrupted run) and ``callback`` (called as
+        ``callback(index, record)`` after each output).  A sweep gives every ``respond``
+        call of a task such a file in its store, so a killed task resumes.
     """
 
     restart: bool = False
     instantaneous_step: bool = False
     stress_control: bool = False
+    checkpoint: bool = False
 
 
 @dataclass(frozen=True)
@@ -97,7 +107,8 @@ class Material(ABC):
             Increasing output times, ``times[0] >= 0``.
         **options
             Material-specific options (solver tolerances, seeds, ``initial`` where
-            ``capabilities.restart``, ...).
+            ``capabilities.restart``, ``checkpoint``, ``checkpoint_interval``, ``resume``
+            and ``callback`` where ``capabilities.checkpoint``, ...).
         """
 
     @property

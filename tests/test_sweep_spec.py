@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from rheoframe.sweep import MATERIALS, Sweep, resolve_material
+from rheoframe.sweep import Sweep, material_registry, resolve_material
 from rheoframe.sweep.spec import canonical_protocol
 
 SPECS = Path(__file__).resolve().parents[1] / "docs" / "specs"
@@ -89,7 +89,7 @@ def test_short_names_resolve():
 
     assert resolve_material("TissueModel") is rf.models.TissueModel
     assert resolve_material("VertexModel") is VertexModel
-    assert set(MATERIALS) == {"VertexModel", "TissueModel", "Maxwell", "FluidityMaxwell"}
+    assert set(material_registry()) >= {"VertexModel", "TissueModel", "Maxwell", "FluidityMaxwell"}
 
 
 @pytest.mark.parametrize("spec, match", [

@@ -7,6 +7,8 @@ several models on all cores.  A run that stops part-way raises a :class:`VertexR
 whose ``partial`` attribute holds the outputs reached.  See ``docs/vertex.md``.
 """
 
+from rheoframe.sweep.registry import register_material
+
 from .checkpoint import CheckpointError
 from .dynamics import (
     BoxTooSmallError,
@@ -21,6 +23,8 @@ from .observables import ORIENTATIONS
 from .parameters import VertexParameters
 from .quasistatic import QuasistaticShear
 from .tiling import Tissue, hexagonal_tiling, random_tiling
+
+register_material(VertexModel)
 
 __all__ = [
     "VertexModel",

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from rheoframe.flow import Flow, FlowHistory
-from rheoframe.material import Material, NotSupported, SteadyState
+from rheoframe.material import Capabilities, Material, NotSupported, SteadyState
 from rheoframe.response import Response
 from rheoframe.validation import Choice, Integer, Real, real
 
@@ -94,6 +94,9 @@ class VertexModel(Material):
     >>> model.parameters["n_cells"]
     16
     """
+
+    #: ``respond`` takes ``checkpoint``, ``checkpoint_interval``, ``resume`` and ``callback``.
+    capabilities = Capabilities(checkpoint=True)
 
     def __init__(
         self,

@@ -9,10 +9,30 @@ into a store that survives any kill.
 See ``docs/sweeps.md``.
 """
 
-from .run import run_sweep
-from .spec import MATERIALS, Sweep, Task, resolve_material
-from .store import Store
-from .store import open_store as open
+from __future__ import annotations
 
-__all__ = ["Sweep", "Task", "Store", "open", "run_sweep", "MATERIALS", "resolve_material"]
+import importlib
 
+from .registry import get_material, material_registry, register_material
+
+#: Names loaded from their module on first use (name -> module, attribute), so that a plug-in
+#: registering its materials (``from rheoframe.sweep.registry import register_material``)
+#: imports nothing else here.
+_LAZY = {"Sweep": ("spec", "Sweep"), "Task": ("spec", "Task"),
+         "resolve_material": ("spec", "resolve_material"), "run_sweep": ("run", "run_sweep"),
+         "Store": ("store", "Store"), "open": ("store", "open_store")}
+
+__all__ = ["Sweep", "Task", "Store", "open", "run_sweep", "resolve_material",
+           "register_material", "get_material", "material_registry"]
+
+
+def __getattr__(name: str):
+    """Load the names of ``_LAZY`` on first use."""
+    if name in _LAZY:
+        module, attribute = _LAZY[name]
+        return getattr(importlib.import_module(f"{__name__}.{module}"), attribute)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))

@@ -16,8 +16,6 @@ import os
 import uuid
 from pathlib import Path
 
-from tqdm.auto import tqdm
-
 from .spec import Sweep
 from .store import Store
 from .task import execute
@@ -92,6 +90,8 @@ def run_sweep(
         raise ValueError(f"workers = {workers!r} must be an integer >= 1")
     if not checkpoint_interval > 0:
         raise ValueError(f"checkpoint_interval = {checkpoint_interval!r} must be > 0")
+    from tqdm.auto import tqdm
+
     tasks = sweep.validate()
     opened = Store.prepare(store, sweep)
     todo = [t for t in tasks
@@ -142,6 +142,8 @@ def run_sweep(
 
 def _task_bars(store: Store, bars: dict) -> None:
     """Per-task bars for running simulation tasks, from their heartbeats."""
+    from tqdm.auto import tqdm
+
     for key, marker in store.running().items():
         if "outputs" not in marker:
             continue

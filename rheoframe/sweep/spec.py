@@ -20,44 +20,45 @@ from pathlib import Path
 from typing import Any
 
 from ..plain import plain
+from .registry import class_path, get_material, material_registry, registered_at
 
-__all__ = ["Sweep", "Task", "MATERIALS", "resolve_material"]
-
-#: Materials known by short name; anything else is given as ``"package.module:Class"``.
-MATERIALS = {
-    "VertexModel": "rheoframe.models.vertex:VertexModel",
-    "TissueModel": "rheoframe.models:TissueModel",
-    "Maxwell": "rheoframe.models:Maxwell",
-    "FluidityMaxwell": "rheoframe.models:FluidityMaxwell",
-}
+__all__ = ["Sweep", "Task", "resolve_material"]
 
 _PROTOCOL_AXIS = "protocol."
 _SCALARS = (bool, int, float, str)
 
 
 def resolve_material(name: str) -> type:
-    """The material class named ``name`` (a short name of :data:`MATERIALS` or ``"pkg.mod:Class"``).
+    """The material class named ``name``: a name of the material registry
+    (:func:`~rheoframe.sweep.registry.material_registry`) or ``"package.module:Class"``.
 
     Raises
     ------
     ValueError
-        If ``name`` is neither a known short name nor an importable ``module:Class``.
+        If ``name`` is neither a registered name nor an importable ``module:Class``.
     """
-    path = MATERIALS.get(name, name)
-    module_name, sep, qualname = path.partition(":")
+    module_name, sep, qualname = name.partition(":")
+    if not sep:
+        try:
+            return get_material(name)
+        except ValueError:
+            pass
     if not sep or not module_name or not qualname:
         raise ValueError(
-            f"material model = {name!r} must be one of {sorted(MATERIALS)} or "
+            f"material model = {name!r} must be one of {sorted(material_registry())} or "
             f"'package.module:Class'"
         )
+    registered = registered_at(name)
+    if registered is not None:
+        return registered
     try:
         obj: Any = importlib.import_module(module_name)
         for part in qualname.split("."):
             obj = getattr(obj, part)
     except (ImportError, AttributeError) as exc:
-        raise ValueError(f"material model = {name!r}: cannot import {path!r} ({exc})") from None
+        raise ValueError(f"material model = {name!r}: cannot import {name!r} ({exc})") from None
     if not isinstance(obj, type):
-        raise ValueError(f"material model = {name!r}: {path!r} is not a class")
+        raise ValueError(f"material model = {name!r}: {name!r} is not a class")
     return obj
 
 
@@ -140,8 +141,9 @@ class Sweep:
     Parameters
     ----------
     material : str
-        ``"VertexModel"``, ``"TissueModel"``, ``"Maxwell"``, ``"FluidityMaxwell"`` or
-        ``"package.module:Class"`` (any class with the material interface).
+        A registered name (``"VertexModel"``, ``"TissueModel"``, ``"Maxwell"``,
+        ``"FluidityMaxwell"`` or one given to :func:`~rheoframe.sweep.register_material`)
+        or ``"package.module:Class"`` (any class with the material interface).
     grid : dict of str to list
         Axis name -> values (non-empty, distinct scalars).  Names are material keyword
         arguments (e.g. ``p0``, ``seed``) or ``"protocol.<setting>"``.  Tasks are the
@@ -279,8 +281,7 @@ class Sweep:
         raise ``TypeError``/``ValueError`` prefixed with the grid point, before anything
         runs).
         """
-        cls = self.material_class()
-        model = f"{cls.__module__}:{cls.__qualname__}"
+        model = class_path(self.material_class())
         version = _version()
         tasks = []
         for index in itertools.product(*(range(n) for n in self.shape)):

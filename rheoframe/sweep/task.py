@@ -1,18 +1,23 @@
 """Run one task on a worker: build the material and protocol by name, run, store the outcome.
 
-Simulation materials (the vertex model and its subclasses) checkpoint into the store: every
-``respond`` call of a task gets its own checkpoint file (a flow curve makes one call per
-rate, in a fixed order) and ``resume=True``, so a task restarted on any worker continues
-from the last checkpoint, and a finished call is read back instead of rerun.  Resumed runs
-are bit-for-bit those of uninterrupted ones (the vertex engine's guarantee).
+Materials that declare ``capabilities.checkpoint`` (the vertex model) checkpoint into the
+store: every ``respond`` call of a task gets its own checkpoint file (a flow curve makes one
+call per rate, in a fixed order) and ``resume=True``, so a task restarted on any worker
+continues from the last checkpoint, and a finished call is read back instead of rerun.
+Resumed runs are bit-for-bit those of uninterrupted ones (the capability's guarantee).
 """
 
 from __future__ import annotations
 
+import itertools
 import time
+from typing import TYPE_CHECKING
 
 from .spec import Task
 from .store import Store
+
+if TYPE_CHECKING:
+    from rheoframe.material import Material
 
 __all__ = ["execute", "checkpointing"]
 
@@ -29,29 +34,36 @@ def _limit_threads(numba_threads: int | None) -> None:
     numba.set_num_threads(max(1, min(int(numba_threads), numba.config.NUMBA_NUM_THREADS)))
 
 
-def _is_simulation(cls: type) -> bool:
-    from rheoframe.models.vertex import VertexModel
+def checkpointing(material: Material, store: Store, task: Task, interval: float) -> Material:
+    """``material``, its every ``respond`` call checkpointing into ``store``; returns it.
 
-    return issubclass(cls, VertexModel)
+    The ``i``-th call of the task (counted from 0) gets the checkpoint options of
+    :attr:`~rheoframe.material.Capabilities.checkpoint`: ``checkpoint`` =
+    ``store.checkpoint_path(task.key, i)``, ``checkpoint_interval`` = ``interval``,
+    ``resume=True`` and a ``callback`` that writes a progress heartbeat into the task's
+    running marker; options the protocol gives itself win.  The wrapped ``respond`` is
+    bound to this instance only: the material keeps its class, and its own methods that
+    call ``respond`` (a steady state measured from a run) go through it too.
 
-
-def checkpointing(cls: type, store: Store, task: Task, interval: float) -> type:
-    """A subclass of ``cls`` whose ``respond`` checkpoints into ``store`` and resumes.
-
-    The subclass keeps ``cls``'s name, so results name the material as before.
+    Raises
+    ------
+    TypeError
+        If ``material`` does not declare ``capabilities.checkpoint``.
     """
-    calls = {"n": 0}
-    last = {"beat": 0.0}
+    if not material.capabilities.checkpoint:
+        raise TypeError(f"{type(material).__name__} does not declare capabilities.checkpoint")
+    respond = material.respond
+    calls = itertools.count()
+    last_beat = [0.0]
 
-    def respond(self, flow, times, **options):
-        call = calls["n"]
-        calls["n"] += 1
+    def checkpointed(flow, times, **options):
+        call = next(calls)
         n = len(times)
 
         def heartbeat(index: int, record: dict) -> None:
             now = time.monotonic()
-            if now - last["beat"] >= HEARTBEAT_SECONDS or index == n - 1:
-                last["beat"] = now
+            if now - last_beat[0] >= HEARTBEAT_SECONDS or index == n - 1:
+                last_beat[0] = now
                 store.mark_running(task.key, task.point, call=call, outputs=index + 1, of=n)
 
         defaults = {"checkpoint": store.checkpoint_path(task.key, call),
@@ -59,10 +71,10 @@ def checkpointing(cls: type, store: Store, task: Task, interval: float) -> type:
         for name, value in defaults.items():
             if options.get(name) is None:
                 options[name] = value
-        return cls.respond(self, flow, times, **options)
+        return respond(flow, times, **options)
 
-    return type(cls.__name__, (cls,), {"respond": respond, "__qualname__": cls.__qualname__,
-                                       "__module__": cls.__module__})
+    material.respond = checkpointed
+    return material
 
 
 def execute(task: Task, root: str, *, checkpoint_interval: float = 60.0,
@@ -79,7 +91,8 @@ def execute(task: Task, root: str, *, checkpoint_interval: float = 60.0,
     root : str
         The store directory (shared by all workers).
     checkpoint_interval : float
-        Wall seconds between checkpoints of simulation tasks (> 0).
+        Wall seconds between checkpoints of materials that declare
+        ``capabilities.checkpoint`` (> 0).
     numba_threads : int or None
         numba threads for this worker process (default 1: one task per core).
 
@@ -95,10 +108,9 @@ def execute(task: Task, root: str, *, checkpoint_interval: float = 60.0,
     start = time.perf_counter()
     store.mark_running(task.key, task.point)
     try:
-        cls = task.material_class()
-        if _is_simulation(cls):
-            cls = checkpointing(cls, store, task, checkpoint_interval)
-        material = cls(**task.parameters)
+        material = task.build_material()
+        if material.capabilities.checkpoint:
+            checkpointing(material, store, task, checkpoint_interval)
         result = task.build_protocol().run(material)
         store.write_result(task.key, result)
     except Exception as exc:
