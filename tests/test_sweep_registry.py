@@ -102,13 +102,14 @@ def test_a_look_up_imports_only_the_plug_ins_it_needs():
 
 
 def test_an_unknown_name_lists_every_registered_one():
-    with pytest.raises(ValueError, match=r"unknown material 'Nope'; materials are \[.*"
-                                         r"'FluidityMaxwell', 'Maxwell', 'TissueModel', "
-                                         r"'VertexModel'"):
+    builtin = ("FluidityMaxwell", "Maxwell", "TissueModel", "VertexModel")
+    with pytest.raises(ValueError, match=r"^unknown material 'Nope'; materials are \[") as info:
         rs.get_material("Nope")
-    with pytest.raises(ValueError, match=r"material model = 'Nope' must be one of \[.*'Maxwell'"
-                                         r".*\] or 'package.module:Class'"):
+    assert all(repr(name) in str(info.value) for name in builtin)
+    with pytest.raises(ValueError, match=r"^material model = 'Nope' must be one of \[.*\] or "
+                                         r"'package.module:Class'$") as info:
         rs.resolve_material("Nope")
+    assert all(repr(name) in str(info.value) for name in builtin)
 
 
 def test_registration_rules(fresh_registry):
