@@ -73,7 +73,9 @@ def checkpointing(material: Material, store: Store, task: Task, interval: float)
                 options[name] = value
         return respond(flow, times, **options)
 
-    material.respond = checkpointed
+    # On the instance, not a subclass: the protocol and the material's own methods (the
+    # vertex model's steady_state runs respond) both call ``material.respond``, once per run.
+    material.respond = checkpointed  # type: ignore[method-assign]
     return material
 
 
