@@ -239,3 +239,13 @@ def test_a_material_without_the_capability_gets_no_checkpoint_options(tmp_path, 
     with pytest.raises(TypeError, match="Newtonian does not declare capabilities.checkpoint"):
         checkpointing(task.build_material(), store, task, 1.0)
     assert not any(Path(store.root, "checkpoints").iterdir())
+
+
+def test_a_class_that_is_no_material_fails_with_the_protocols_error(tmp_path):
+    sweep = rs.Sweep("collections:OrderedDict", protocol=STARTUP)
+    (task,) = sweep.validate()
+    store = Store.prepare(tmp_path / "s", sweep)
+    outcome = execute(task, str(store.root))
+    assert outcome["status"] == "failed"
+    assert outcome["error"].startswith("TypeError: Startup.run: material must be a rheoframe "
+                                       "Material"), outcome["error"]

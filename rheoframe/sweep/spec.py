@@ -143,7 +143,7 @@ class Sweep:
     material : str
         A registered name (``"VertexModel"``, ``"TissueModel"``, ``"Maxwell"``,
         ``"FluidityMaxwell"`` or one given to :func:`~rheoframe.sweep.register_material`)
-        or ``"package.module:Class"`` (any class with the material interface).
+        or ``"package.module:Class"`` (a :class:`~rheoframe.material.Material`).
     grid : dict of str to list
         Axis name -> values (non-empty, distinct scalars).  Names are material keyword
         arguments (e.g. ``p0``, ``seed``) or ``"protocol.<setting>"``.  Tasks are the

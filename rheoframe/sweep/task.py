@@ -11,13 +11,11 @@ from __future__ import annotations
 
 import itertools
 import time
-from typing import TYPE_CHECKING
+
+from rheoframe.material import Material
 
 from .spec import Task
 from .store import Store
-
-if TYPE_CHECKING:
-    from rheoframe.material import Material
 
 __all__ = ["execute", "checkpointing"]
 
@@ -111,7 +109,7 @@ def execute(task: Task, root: str, *, checkpoint_interval: float = 60.0,
     store.mark_running(task.key, task.point)
     try:
         material = task.build_material()
-        if material.capabilities.checkpoint:
+        if isinstance(material, Material) and material.capabilities.checkpoint:
             checkpointing(material, store, task, checkpoint_interval)
         result = task.build_protocol().run(material)
         store.write_result(task.key, result)
