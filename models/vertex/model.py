@@ -11,7 +11,7 @@ import numpy as np
 
 from rheoframe.analysis.response import Response
 from rheoframe.flow import Flow, FlowHistory
-from rheoframe.material import Material, NotSupported, SteadyState
+from rheoframe.material import Capabilities, Material, NotSupported, SteadyState
 from rheoframe.validation import Choice, Integer, Real, real
 
 from .box import KR_ANGLE, kraynik_reinelt
@@ -124,6 +124,9 @@ class VertexModel(Material):
     >>> model.parameters["n_cells"]
     16
     """
+
+    #: ``respond`` takes ``checkpoint``, ``checkpoint_interval``, ``resume`` and ``callback``.
+    capabilities = Capabilities(checkpoint=True)
 
     def __init__(
         self,
