@@ -47,7 +47,8 @@ __all__ = ["environment_digest", "fingerprint", "key", "keyed", "Bindings", "sou
 
 #: The modules that write the generated code: their source, and that of every rheoframe
 #: module they import, enters every key.
-GENERATOR = ("rheoframe.codegen", "rheoframe.derive", "rheoframe.solvers.rosenbrock",
+GENERATOR = ("rheoframe.codegen", "rheoframe.derive", "rheoframe.sensitivity",
+             "rheoframe.solvers.rosenbrock",
              "rheoframe.solvers.signatures")
 #: Never part of a source closure: the cache names and stores entries, and what they contain
 #: does not depend on it.

@@ -32,7 +32,7 @@ from .mapping import SCALES
 
 __all__ = ["FitProblem", "model_class", "JACOBIANS"]
 
-JACOBIANS = ("central", "forward", "2-point")
+JACOBIANS = ("central", "forward", "2-point", "sensitivity")
 _FAILED = 1e8   # residual returned where a trial parameter set cannot be integrated
 
 
@@ -216,14 +216,16 @@ class FitProblem:
 
     # --- model evaluation ----------------------------------------------------------------
 
-    def predict(self, theta: np.ndarray, dataset: Dataset,
-                x: np.ndarray | None = None) -> dict[str, np.ndarray]:
-        """Model columns for ``dataset`` at its x values (or at ``x``), scales applied."""
+    def predict(self, theta: np.ndarray, dataset: Dataset, x: np.ndarray | None = None, *,
+                solver=None) -> dict[str, np.ndarray]:
+        """Model columns for ``dataset`` at its x values (or at ``x``), scales applied;
+        integrated with ``solver`` (default: the problem's).
+        """
         values = self.values(theta, dataset)
         model_values = {k: v for k, v in values.items() if k not in SCALES}
         material = self.model(**model_values)
         grid = self._grids.get(id(dataset)) if x is None else None
-        cols = (grid or dataset.grid(x)).run(material, solver=self.solver)
+        cols = (grid or dataset.grid(x)).run(material, solver=solver or self.solver)
         for name, scale in SCALES.items():
             cols = scale.apply(cols, values.get(name, scale.parameter.default))  # type: ignore[arg-type]
         return cols
@@ -249,42 +251,69 @@ class FitProblem:
 
     def residuals(self, theta: np.ndarray) -> np.ndarray:
         """Weighted residuals ``(model - data) / error``, shape ``(n_points,)``."""
+        return np.concatenate([self._residuals_of(theta, d) for d in self.datasets])
+
+    def _residuals_of(self, theta: np.ndarray, d: Dataset) -> np.ndarray:
+        """The weighted residuals of one data set (``_FAILED`` where it cannot be run)."""
         from rheoframe.solvers import SolverError
 
+        try:
+            cols = self.predict(theta, d)
+        except (SolverError, ValueError, FloatingPointError):
+            self.failures += 1
+            return np.full(d.n_points, _FAILED)
         parts = []
-        for d in self.datasets:
-            try:
-                cols = self.predict(theta, d)
-            except (SolverError, ValueError, FloatingPointError):
-                self.failures += 1
-                parts.append(np.full(d.n_points, _FAILED))
-                continue
-            for name, obs in d.observed.items():
-                r = cols[name] - obs
-                if name in d.errors:
-                    r = r / d.errors[name]
-                parts.append(np.where(np.isfinite(r), r, _FAILED))
+        for name, obs in d.observed.items():
+            r = cols[name] - obs
+            if name in d.errors:
+                r = r / d.errors[name]
+            parts.append(np.where(np.isfinite(r), r, _FAILED))
         return np.concatenate(parts)
 
     def jacobian(self, theta: np.ndarray, r0: np.ndarray | None = None) -> np.ndarray:
-        """``d residuals / d theta``, shape ``(n_points, k)``, by finite differences."""
+        """``d residuals / d theta``, shape ``(n_points, k)``: by forward sensitivities
+        (``"sensitivity"``, :mod:`rheoframe.fit.sensitivities`; central differences for a
+        data set they do not cover) or by finite differences.
+        """
         theta = np.asarray(theta, dtype=float)
-        central = self.jacobian_method == "central"
+        if self.jacobian_method != "sensitivity":
+            return self._differences(self.residuals, theta, r0,
+                                     self.jacobian_method == "central")
+        from rheoframe.material import NotSupported
+        from rheoframe.solvers import SolverError
+
+        from .sensitivities import dataset_jacobian
+
+        blocks = []
+        for d in self.datasets:
+            try:
+                block = dataset_jacobian(self, theta, d)
+            except (SolverError, ValueError, FloatingPointError, NotSupported):
+                block = None
+            if block is None or not np.all(np.isfinite(block)):
+                block = self._differences(lambda th, d=d: self._residuals_of(th, d), theta,
+                                          None, True)
+            blocks.append(block)
+        return np.vstack(blocks)
+
+    def _differences(self, fun, theta: np.ndarray, r0: np.ndarray | None,
+                     central: bool) -> np.ndarray:
+        """``d fun / d theta`` by central (or forward) differences with the steps above."""
         if r0 is None and not central:
-            r0 = self.residuals(theta)
-        J = np.empty((self.n_points, theta.size))
+            r0 = fun(theta)
+        columns = []
         for j, t in enumerate(theta):
             h = 1e-4 * max(abs(t), 1e-3)
             up, down = t + h <= self.upper[j], t - h >= self.lower[j]
             if central and up and down:
-                J[:, j] = (self.residuals(self._shift(theta, j, h))
-                           - self.residuals(self._shift(theta, j, -h))) / (2 * h)
+                columns.append((fun(self._shift(theta, j, h))
+                                - fun(self._shift(theta, j, -h))) / (2 * h))
                 continue
             if r0 is None:
-                r0 = self.residuals(theta)
+                r0 = fun(theta)
             s = h if up else -h
-            J[:, j] = (self.residuals(self._shift(theta, j, s)) - r0) / s
-        return J
+            columns.append((fun(self._shift(theta, j, s)) - r0) / s)
+        return np.stack(columns, axis=1)
 
     @staticmethod
     def _shift(theta: np.ndarray, j: int, h: float) -> np.ndarray:
