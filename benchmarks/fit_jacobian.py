@@ -1,11 +1,13 @@
 """Jacobian choices for rheoframe.fit: accuracy and cost, and the wall time of a joint fit.
 
 A joint fit of the tissue model to 8 curves (startup stress + perimeter and flow curves at
-four p0, 2 % noise) varying p0*, alpha, beta, tau_p.  For each Jacobian method and
-integrator tolerance: the error of one Jacobian against a tight reference (central
-differences at rtol 1e-12, step 1e-4, checked against step 2e-4), its wall time, and the
-whole fit (wall time, evaluations, largest parameter deviation from the reference fit, in
-standard errors).
+four p0, 2 % noise) varying p0*, alpha, beta, tau_p.  For each Jacobian method (central,
+forward, scipy's 2-point differences, forward sensitivities) and integrator tolerance: the
+error of one Jacobian against a tight reference, its wall time, and the whole fit (wall
+time, evaluations, largest parameter deviation from the reference fit, in standard errors).
+The reference is the sensitivity Jacobian at rtol 1e-12; it is checked against central
+differences at rtol 1e-12 (step 1e-4) and the difference of the two is printed (the
+differences' truncation error, ~h^2).
 
 Run: ``python benchmarks/fit_jacobian.py [--out DIR]`` (prints a table, saves a plot).
 """
@@ -54,12 +56,15 @@ def main(out: Path) -> None:
     data = datasets()
     ref = problem(data, "central", 1e-12)
     theta = np.array(list(TRUE.values()))
-    J_ref = ref.jacobian(theta)
+    J_ref = problem(data, "sensitivity", 1e-12).jacobian(theta)
     scale = np.abs(J_ref).max(axis=0)
+    J_central = ref.jacobian(theta)
+    check = np.abs(J_central - J_ref).max(axis=0) / scale
     reference_fit = rff.fit(ref)
     rows = []
     for method, rtol in [("central", 1e-10), ("forward", 1e-10), ("2-point", 1e-10),
-                         ("central", 1e-7), ("2-point", 1e-7)]:
+                         ("sensitivity", 1e-10), ("central", 1e-7), ("2-point", 1e-7),
+                         ("sensitivity", 1e-7), ("sensitivity", 1e-5)]:
         prob = problem(data, method, rtol)
         if method == "2-point":
             from scipy.optimize._numdiff import approx_derivative
@@ -68,6 +73,7 @@ def main(out: Path) -> None:
             clock = time.perf_counter()
             J = approx_derivative(prob.residuals, theta, f0=r0, method="2-point")
         else:
+            prob.jacobian(theta)                     # compiles (sensitivities) once
             clock = time.perf_counter()
             J = prob.jacobian(theta)
         t_jac = time.perf_counter() - clock
@@ -77,10 +83,14 @@ def main(out: Path) -> None:
         rows.append((method, rtol, err, t_jac, res.wall_time, res.nfev, dev))
     print(f"joint fit: {len(data)} curves, {ref.n_points} points, 4 parameters; reference "
           f"fit {reference_fit.wall_time:.2f} s, reduced chi2 {reference_fit.reduced_chi2:.3f}")
-    print(f"{'jacobian':>9} {'rtol':>7} {'J error':>9} {'J time s':>9} {'fit s':>7} "
+    print("reference check, central differences at rtol 1e-12 against sensitivities at "
+          "rtol 1e-12, per parameter (rel. to column max): "
+          + ", ".join(f"{n} {e:.1e}" for n, e in zip(TRUE, check, strict=True)))
+    print("(timings on a loaded machine: 2 cores shared by several jobs)")
+    print(f"{'jacobian':>11} {'rtol':>7} {'J error':>9} {'J time s':>9} {'fit s':>7} "
           f"{'nfev':>5} {'max dev/err':>12}")
     for method, rtol, err, tj, tf, nfev, dev in rows:
-        print(f"{method:>9} {rtol:>7.0e} {err:>9.2e} {tj:>9.3f} {tf:>7.2f} {nfev:>5d} "
+        print(f"{method:>11} {rtol:>7.0e} {err:>9.2e} {tj:>9.3f} {tf:>7.2f} {nfev:>5d} "
               f"{dev:>12.2e}")
     import matplotlib
 

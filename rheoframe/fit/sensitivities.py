@@ -24,6 +24,8 @@ central differences (:meth:`FitProblem.jacobian`'s ``"central"``).
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from rheoframe.bind import bind
@@ -91,7 +93,8 @@ class _Recording(Solver):
         augmented = sensitivity_system(type(self.model), self.flow, system.clock, zero,
                                        waveform, self.wrt)
         z0 = np.concatenate([y0, self.S0.T.ravel()])
-        sol = self.base.solve(augmented, z0, c, s_out, jumps=jumps)
+        sol = _state_controlled(self.base, augmented, m).solve(augmented, z0, c, s_out,
+                                                               jumps=jumps)
         self.Y = np.ascontiguousarray(sol.y[:, :m])
         self.S = sol.y[:, m:].reshape(-1, k, m).transpose(0, 2, 1)     # (n, m, k)
         return Solution(self.Y, sol.stats)
@@ -102,6 +105,29 @@ class _Recording(Solver):
     def bounded(self, max_step: float) -> Solver:
         return _Recording(self.base.bounded(max_step), self.model, self.flow, self.wrt,
                           self.S0)
+
+
+def _state_controlled(solver: Solver, augmented, m: int) -> Solver:
+    """``solver`` with the step error measured on the ``m`` state unknowns only.
+
+    The sensitivities leave the error measure (an absolute tolerance of ``1e300``: CVODES'
+    ``errconS = False``): some are identically zero (the orientation does not depend on
+    the perimeter's parameters), and a relative measure on their round-off would shrink
+    the steps 13-fold.  The kernel's error is the RMS over all ``m (1 + k)`` unknowns, so
+    ``rtol`` is divided by ``sqrt(1 + k)`` to measure the state as a solve of the state
+    alone would: the state takes the steps it takes without sensitivities, and the
+    sensitivities, integrated by the same method on the same steps with the exact
+    Jacobian, follow at that accuracy (measured in ``docs/fitting.md``).
+    """
+    labels = augmented.labels()
+    atol = getattr(solver, "atol", None)
+    if atol is None or not dataclasses.is_dataclass(solver):
+        return solver
+    own = atol if isinstance(atol, dict) else {label: atol for label in labels[:m]}
+    wide = {**{label: own.get(label, own.get("default", 1e-14)) for label in labels[:m]},
+            **{label: 1e300 for label in labels[m:]}}
+    return dataclasses.replace(solver, atol=wide,
+                               rtol=solver.rtol / np.sqrt(len(labels) / m))
 
 
 class _SteadyReplay(Material):
@@ -223,7 +249,7 @@ def _flow_curve(problem, theta, dataset, grid, model, wrt, plans, model_at, shif
                                        wrt)
         J = np.empty((y.size, y.size))
         system.jacobian(y, c, J)
-        states.append((system, y, -np.linalg.solve(J, parameter_jacobian(augmented, y, c))))
+        states.append((system, c, y, -np.linalg.solve(J, parameter_jacobian(augmented, y, c))))
     base = result_of(problem, theta, dataset, grid, model, stress, fields)
 
     def replays(j: int, offsets: np.ndarray) -> list[dict]:
@@ -236,11 +262,13 @@ def _flow_curve(problem, theta, dataset, grid, model, wrt, plans, model_at, shif
             th = shifted(j, o)
             moved = model_at(th)
             rows = []
-            for (system, y, dy), rate in zip(states, rates, strict=True):
-                yo = y + o * dy[:, wrt.index(name)] if name in wrt else y
-                b = bind(moved, Flow.of_kind(kind, float(rate)))
-                rows.append(steady_fields(moved, system, yo[None, :], b.constants,
-                                          float(rate)))
+            for (system, c, y, dy), rate in zip(states, rates, strict=True):
+                yo, co = y, c
+                if name in wrt:
+                    yo = y + o * dy[:, wrt.index(name)]
+                    co = c.copy()
+                    co[system.parameters.index(name)] += o
+                rows.append(steady_fields(moved, system, yo[None, :], co, float(rate)))
             out.append(result_of(problem, th, dataset, grid, moved,
                                  np.concatenate([r[0] for r in rows]),
                                  {k: np.concatenate([r[1][k] for r in rows])
