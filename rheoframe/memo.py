@@ -15,6 +15,9 @@ the in-process memos of the core (the code cache on disk is :mod:`rheoframe.cach
   ``StateLayout``.
 - :data:`rheoframe.step.STEP_SYSTEMS` (64): key ``(model class, flow shape)``, value the
   ``StepSystem`` (the instantaneous-step limit).
+- :data:`rheoframe.sensitivity.SENSITIVITY_SYSTEMS` (32): key the pattern of
+  ``_MEMO`` plus the parameters differentiated, value the augmented ``CompiledSystem`` and
+  its ``Bindings`` (as ``_MEMO``).
 
 None of them changes a number: each holds what would be computed again, from the same
 inputs, on a miss.

@@ -6,15 +6,16 @@ which parameters vary.  Every other parameter is fixed, globally (``fixed``) or 
 every observed column of every data set; a data set without errors has unit weights (and
 the fit then scales the covariance by the reduced chi-square).
 
-**Jacobian.**  Central finite differences of the residuals, ``h_j = 1e-4 max(|theta_j|,
-1e-3)`` (one-sided where a bound is nearer than ``h_j``), with the model integrated at
-``rtol = 1e-10`` so that the integration error (~1e-10) stays far below the difference
-quotient's sensitivity.  One Jacobian costs ``2 k`` model evaluations of every data set
-(``k`` varied parameters); a compiled startup costs ~0.5 ms, so an 8-curve, 4-parameter
-Jacobian takes ~30 ms.  Forward sensitivities through the compiled kernel would save a
-factor ~2-4 in model time, not worth a second kernel while the whole fit takes seconds;
-``benchmarks/fit_jacobian.py`` measures both accuracy and cost against scipy's own
-forward differences (``jacobian="2-point"``).
+**Jacobian.**  Central finite differences of the residuals (the default), ``h_j = 1e-4
+max(|theta_j|, 1e-3)`` (one-sided where a bound is nearer than ``h_j``), with the model
+integrated at ``rtol = 1e-10`` so that the integration error (~1e-10) stays far below the
+difference quotient's sensitivity.  One Jacobian costs ``2 k`` model evaluations of every
+data set (``k`` varied parameters).  ``jacobian="sensitivity"`` integrates forward
+sensitivities instead (:mod:`rheoframe.fit.sensitivities`: one augmented solve per startup,
+the implicit function theorem at steady states; central differences for other protocols):
+~1e4 times more accurate at the same ``rtol`` but, through the generic compiled kernel on
+the ``m (1 + k)`` augmented unknowns, 2-4 times slower per Jacobian, so not the default
+(measured by ``benchmarks/fit_jacobian.py``, tabled in ``docs/fitting.md``).
 """
 
 from __future__ import annotations
@@ -96,8 +97,10 @@ class FitProblem:
         Parameters fixed for every data set.
     solver : Solver, optional
         Integrator for the model (default: RODAS5 at ``rtol = 1e-10``).
-    jacobian : {"central", "forward", "2-point"}
-        Central or forward differences with the steps above, or scipy's own ``"2-point"``.
+    jacobian : {"central", "forward", "2-point", "sensitivity"}
+        Central or forward differences with the steps above, scipy's own ``"2-point"``, or
+        forward sensitivities (``"sensitivity"``; central differences for data sets whose
+        protocol they do not cover).
     """
 
     def __init__(self, model, datasets: Sequence[Dataset], vary: Iterable[str], *,

@@ -201,7 +201,7 @@ def dataset_jacobian(problem, theta: np.ndarray, dataset) -> np.ndarray | None:
                               shifted)
     J = np.zeros((dataset.n_points, theta.size))
     for j, (offsets, weights) in enumerate(plans):
-        for o, w, cols in zip(offsets, weights, replays(j, offsets), strict=True):
+        for w, cols in zip(weights, replays(j, offsets), strict=True):
             parts = [cols[name] / dataset.errors[name] if name in dataset.errors
                      else cols[name] for name in dataset.observed]
             J[:, j] += w * np.concatenate(parts)
