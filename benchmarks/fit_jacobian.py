@@ -116,11 +116,11 @@ def main(out: Path) -> None:
             from scipy.optimize._numdiff import approx_derivative
 
             r0 = prob.residuals(theta)
-            J, t_jac = _best(lambda: approx_derivative(prob.residuals, theta, f0=r0,
-                                                       method="2-point"), REPEAT)
+            J, t_jac = _best(lambda prob=prob, r0=r0: approx_derivative(
+                prob.residuals, theta, f0=r0, method="2-point"), REPEAT)
         else:
             prob.jacobian(theta)                     # compiles (sensitivities) once
-            J, t_jac = _best(lambda: prob.jacobian(theta), REPEAT)
+            J, t_jac = _best(lambda prob=prob: prob.jacobian(theta), REPEAT)
         err = float(np.max(np.abs(J - J_ref).max(axis=0) / scale))
         res = min((rff.fit(prob) for _ in range(FIT_REPEAT)), key=lambda r: r.wall_time)
         dev = float(np.max(np.abs(res.values - reference_fit.values) / reference_fit.errors))
