@@ -250,7 +250,7 @@ def _flow_curve(problem, theta, dataset, grid, model, wrt, plans, model_at, shif
         J = np.empty((y.size, y.size))
         system.jacobian(y, c, J)
         states.append((system, c, y, -np.linalg.solve(J, parameter_jacobian(augmented, y, c))))
-    base = result_of(problem, theta, dataset, grid, model, stress, fields)
+    base = _steady_columns(problem, theta, dataset, grid, model, stress, fields)
 
     def replays(j: int, offsets: np.ndarray) -> list[dict]:
         name = problem.vary[j]
@@ -269,7 +269,7 @@ def _flow_curve(problem, theta, dataset, grid, model, wrt, plans, model_at, shif
                     co = c.copy()
                     co[system.parameters.index(name)] += o
                 rows.append(steady_fields(moved, system, yo[None, :], co, float(rate)))
-            out.append(result_of(problem, th, dataset, grid, moved,
+            out.append(_steady_columns(problem, th, dataset, grid, moved,
                                  np.concatenate([r[0] for r in rows]),
                                  {k: np.concatenate([r[1][k] for r in rows])
                                   for k in rows[0][1]}))
@@ -278,7 +278,7 @@ def _flow_curve(problem, theta, dataset, grid, model, wrt, plans, model_at, shif
     return replays
 
 
-def result_of(problem, theta, dataset, grid, model, stress, fields) -> dict:
+def _steady_columns(problem, theta, dataset, grid, model, stress, fields) -> dict:
     """Columns of ``dataset`` (scales applied) from given steady states, through the
     protocol's own ``run``.
     """
