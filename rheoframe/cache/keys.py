@@ -5,9 +5,9 @@ The key (:func:`key`) is a SHA-256 over
 
 - rheoframe's version, the Python, numpy, sympy, numba and llvmlite versions;
 - the code generator: the source of :data:`GENERATOR` (code generation, the derivation, the
-  solver template that is copied into every generated module, the numba signatures) and of
-  every rheoframe module they import, at any depth and anywhere in the file
-  (:func:`source_modules`);
+  sensitivity system, the solver template that is copied into every generated module, the
+  numba signatures) and of every rheoframe module they import, at any depth and anywhere in
+  the file (:func:`source_modules`);
 - the model class, fingerprinted recursively (:func:`fingerprint`): its methods' code,
   defaults and closure values, and every global they reach, recursing into the user's own
   helper functions, classes and modules (a script, a notebook's ``__main__``), so editing a
