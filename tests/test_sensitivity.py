@@ -158,3 +158,46 @@ def test_bad_input_is_named():
 def _maxwell_point():
     return rff.Dataset("Startup", "strain", np.linspace(0, 1, 5),
                        {"shear_stress": np.zeros(5)}, settings={"rate": 1.0})
+
+
+def test_maxwell_at_a_bound_gets_one_sided_output_differences():
+    """At a bound the output map is differenced one-sided (second order): still the exact
+    UCM derivatives."""
+    rate, G, lam = 0.5, 2.0, 3.0
+    strains = np.linspace(0.0, 3.0, 31)
+    t = strains / rate
+    d = rff.Dataset("Startup", "strain", strains, {"shear_stress": np.zeros(31)},
+                    settings={"rate": rate})
+    problem = rff.FitProblem("Maxwell", [d], ["modulus", "relaxation_time"],
+                             initial={"modulus": G, "relaxation_time": lam},
+                             bounds={"relaxation_time": (lam, 10.0)}, solver=TIGHT,
+                             jacobian="sensitivity")
+    J = problem.jacobian(problem.theta0)
+    e = np.exp(-t / lam)
+    exact = np.column_stack([rate * lam * (1 - e), G * rate * ((1 - e) - (t / lam) * e)])
+    np.testing.assert_allclose(J, exact, rtol=0, atol=1e-9 * np.abs(exact).max())
+
+
+def test_planar_extension_startup_and_flow_curve_match_richardson_differences():
+    """The other two covered protocols, a stretching startup (bounded steps) and steady
+    planar extension, on the UCM (below the divergence at e = 1 / (2 lam))."""
+    rate = 0.1
+    maxwell = rf.models.Maxwell(modulus=2.0, relaxation_time=3.0)
+    startup = rff.result_columns(rf.protocols.PlanarExtension(rate=rate, strain=1.0,
+                                                              n=21).run(maxwell))
+    rates = np.array([0.02, 0.05, 0.1, 0.14])
+    steady = rff.result_columns(rf.protocols.ExtensionalFlowCurve(rates).run(maxwell))
+    data = [rff.Dataset("PlanarExtension", "strain", startup["strain"],
+                        {"stress_xx": startup["stress_xx"]}, settings={"rate": rate}),
+            rff.Dataset("ExtensionalFlowCurve", "rate", rates,
+                        {"stress_xx": steady["stress_xx"]})]
+    for d in data:
+        problem = rff.FitProblem("Maxwell", [d], ["modulus", "relaxation_time"],
+                                 initial={"modulus": 2.0, "relaxation_time": 3.0},
+                                 solver=TIGHT, jacobian="sensitivity")
+        assert dataset_jacobian(problem, problem.theta0, d) is not None
+        J = problem.jacobian(problem.theta0)
+        reference, spread = _richardson(problem, problem.theta0)
+        scale = np.abs(reference).max(axis=0)
+        assert np.all(spread.max(axis=0) < 1e-5 * scale)
+        assert np.all(np.abs(J - reference).max(axis=0) < 1e-7 * scale)

@@ -79,8 +79,9 @@ class _Recording(Solver):
     """
 
     def __init__(self, base: Solver, model, flow: Flow, wrt: tuple[str, ...],
-                 S0: np.ndarray) -> None:
+                 S0: np.ndarray, sink: _Recording | None = None) -> None:
         self.base, self.model, self.flow, self.wrt, self.S0 = base, model, flow, wrt, S0
+        self.sink = self if sink is None else sink     # where Y and S are kept
         self.Y: np.ndarray | None = None
         self.S: np.ndarray | None = None
 
@@ -95,16 +96,16 @@ class _Recording(Solver):
         z0 = np.concatenate([y0, self.S0.T.ravel()])
         sol = _state_controlled(self.base, augmented, m).solve(augmented, z0, c, s_out,
                                                                jumps=jumps)
-        self.Y = np.ascontiguousarray(sol.y[:, :m])
-        self.S = sol.y[:, m:].reshape(-1, k, m).transpose(0, 2, 1)     # (n, m, k)
-        return Solution(self.Y, sol.stats)
+        self.sink.Y = np.ascontiguousarray(sol.y[:, :m])
+        self.sink.S = sol.y[:, m:].reshape(-1, k, m).transpose(0, 2, 1)     # (n, m, k)
+        return Solution(self.sink.Y, sol.stats)
 
     def describe(self) -> dict:
         return {**self.base.describe(), "sensitivities": list(self.wrt)}
 
     def bounded(self, max_step: float) -> Solver:
         return _Recording(self.base.bounded(max_step), self.model, self.flow, self.wrt,
-                          self.S0)
+                          self.S0, self.sink)
 
 
 def _state_controlled(solver: Solver, augmented, m: int) -> Solver:
