@@ -211,12 +211,13 @@ def _edited(monkeypatch, module: str, edit):
         return edit(read(path)) if path == target else read(path)
 
     monkeypatch.setattr(keys, "_read_source", source)
-    for memo in (keys.source_digest, keys.environment_digest):
+    for memo in (keys.source_digest, keys.environment_digest, keys.module_digest):
         memo.cache_clear()
 
 
 def _clear_source_memos():
-    for memo in (keys._read_source, keys.source_digest, keys.environment_digest):
+    for memo in (keys._read_source, keys.source_digest, keys.environment_digest,
+                 keys.module_digest):
         memo.cache_clear()
 
 
@@ -230,6 +231,8 @@ def _clear_source_memos():
     ("rheoframe.protocols.startup", False, False),
     ("rheoframe.sweep.task", False, False),
     ("rheoframe.cache.store", False, False),
+    ("rheoframe.solving.step", True, True),         # the base class's drivers reach it
+    ("rheoframe.solving.sensitivity", False, False),  # keyed by its own entries only
 ])
 def test_key_follows_the_source_the_code_depends_on_only(module, tissue, maxwell, monkeypatch):
     import importlib
@@ -247,6 +250,49 @@ def test_key_follows_the_source_the_code_depends_on_only(module, tissue, maxwell
         _clear_source_memos()
     assert [a != b for a, b in zip(after, before, strict=True)] == [tissue, maxwell]
     assert [_key(m) for m in models] == before
+
+
+@pytest.mark.parametrize("module", ["rheoframe.solving.step", "rheoframe.solving.sensitivity"])
+def test_a_generator_outside_the_generator_list_keys_its_own_source(module, monkeypatch):
+    """The instantaneous-step limit and the sensitivity system print code of their own: an
+    edit to their module gives their entries new keys (the step's through the model's source
+    closure, the sensitivity system's through its own module digest; above, an edit to the
+    sensitivity module leaves the models' keys)."""
+    import importlib
+
+    from rheoframe.models import TissueModel
+    from rheoframe.solving import sensitivity, step
+
+    importlib.import_module(module)
+    seen = []
+
+    def record(name, key, source):
+        seen.append(key)
+        raise LookupError("recorded")           # stop before any sympy work
+
+    def compile_once():
+        if module.endswith("step"):
+            monkeypatch.setattr(step, "cached_module", record)
+            step.STEP_SYSTEMS.clear()
+            call = lambda: step.step_system(TissueModel)  # noqa: E731
+        else:
+            monkeypatch.setattr(sensitivity.cache, "cached_module", record)
+            sensitivity.SENSITIVITY_SYSTEMS.clear()
+            call = lambda: sensitivity.sensitivity_system(  # noqa: E731
+                TissueModel, rf.Flow.simple_shear(1.0), wrt=("alpha",))
+        with pytest.raises(LookupError, match="recorded"):
+            call()
+
+    try:
+        compile_once()
+        _edited(monkeypatch, module, lambda text: b'"""An edited docstring."""\n' + text)
+        compile_once()
+    finally:
+        monkeypatch.undo()
+        _clear_source_memos()
+        step.STEP_SYSTEMS.clear()
+        sensitivity.SENSITIVITY_SYSTEMS.clear()
+    assert len(seen) == 2 and seen[0] != seen[1]
 
 
 FRESH = """

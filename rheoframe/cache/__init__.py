@@ -21,17 +21,24 @@ Where (:mod:`~rheoframe.cache.directory`): ``$RHEOFRAME_CACHE_DIR``, else
 
 from rheoframe.cache.directory import ENTRY_PREFIX, cache_dir
 from rheoframe.cache.eviction import (
-           DEFAULT_MAX_MB,
-           CacheEntry,
-           clear,
-           describe,
-           entries,
-           evict,
-           max_bytes,
+                                      DEFAULT_MAX_MB,
+                                      CacheEntry,
+                                      clear,
+                                      describe,
+                                      entries,
+                                      evict,
+                                      max_bytes,
 )
-from rheoframe.cache.keys import Bindings, environment_digest, fingerprint, key, keyed
+from rheoframe.cache.keys import (
+                                      Bindings,
+                                      environment_digest,
+                                      fingerprint,
+                                      key,
+                                      keyed,
+                                      module_digest,
+)
 from rheoframe.cache.store import cached_module, write_atomic
 
 __all__ = ["CacheEntry", "cache_dir", "max_bytes", "environment_digest", "fingerprint", "key",
            "keyed", "Bindings", "cached_module", "write_atomic", "entries", "evict", "clear",
-           "describe", "DEFAULT_MAX_MB", "ENTRY_PREFIX"]
+           "describe", "DEFAULT_MAX_MB", "ENTRY_PREFIX", "module_digest"]

@@ -14,7 +14,10 @@ The key (:func:`key`) is a SHA-256 over
   module-level constant that a helper uses gives a new key.  rheoframe's own objects that
   it reaches (its base class, ``rheoframe.constitutive.tensor`` helpers, a built-in model's
   module) are hashed by the source of their module and of every rheoframe module that imports;
-- what the caller adds (the flow pattern, clock, pruned components, waveform).
+- what the caller adds (the flow pattern, clock, pruned components, waveform); a module that
+  prints code of its own and that no model reaches (the sensitivity system) adds its own
+  source (:func:`module_digest`).  The instantaneous-step limit needs none: every model's
+  base class reaches :mod:`rheoframe.solving.step` through its drivers.
 
 So an edit to the tissue model's module, to a helper it calls or to the generator gives a
 new key, while an edit to a module that no generated code depends on (``rheoframe.fit``,
@@ -43,7 +46,7 @@ from pathlib import Path
 from rheoframe._version import __version__
 
 __all__ = ["environment_digest", "fingerprint", "key", "keyed", "Bindings", "source_digest",
-           "source_modules", "GENERATOR", "LIBRARIES"]
+           "source_modules", "module_digest", "GENERATOR", "LIBRARIES"]
 
 #: The modules that write the generated code: their source, and that of every rheoframe
 #: module they import, enters every key.
@@ -155,6 +158,32 @@ def source_digest(*roots: str) -> str:
         path = _source_file(name)
         h.update(f"{name}\n".encode())
         h.update(b"" if path is None else _read_source(path))
+    return h.hexdigest()
+
+
+@functools.cache
+def module_digest(name: str) -> str:
+    """Digest of module ``name``'s own source file (read once per process), for a code
+    generator outside :data:`GENERATOR` to put in its keys.
+
+    A module that prints code of its own and that no model's source closure reaches (the
+    sensitivity system) adds this to the ``parts`` of its :func:`key`, so an edit to it gives
+    its entries new keys without touching those of every model; what it calls to generate
+    (the derivation, the code printer) is in :data:`GENERATOR` already.
+
+    Parameters
+    ----------
+    name : str
+        A module name (``__name__`` of the caller).
+
+    Returns
+    -------
+    str
+        A SHA-256 hex digest over the module's name and file.
+    """
+    path = _source_file(name)
+    h = hashlib.sha256(f"{name}\n".encode())
+    h.update(b"" if path is None else _read_source(path))
     return h.hexdigest()
 
 

@@ -6,15 +6,16 @@ which parameters vary.  Every other parameter is fixed, globally (``fixed``) or 
 every observed column of every data set; a data set without errors has unit weights (and
 the fit then scales the covariance by the reduced chi-square).
 
-**Jacobian.**  Central finite differences of the residuals, ``h_j = 1e-4 max(|theta_j|,
-1e-3)`` (one-sided where a bound is nearer than ``h_j``), with the model integrated at
-``rtol = 1e-10`` so that the integration error (~1e-10) stays far below the difference
-quotient's sensitivity.  One Jacobian costs ``2 k`` model evaluations of every data set
-(``k`` varied parameters); a compiled startup costs ~0.5 ms, so an 8-curve, 4-parameter
-Jacobian takes ~30 ms.  Forward sensitivities through the compiled kernel would save a
-factor ~2-4 in model time, not worth a second kernel while the whole fit takes seconds;
-``benchmarks/fit_jacobian.py`` measures both accuracy and cost against scipy's own
-forward differences (``jacobian="2-point"``).
+**Jacobian.**  Central finite differences of the residuals (the default), ``h_j = 1e-4
+max(|theta_j|, 1e-3)`` (one-sided where a bound is nearer than ``h_j``), with the model
+integrated at ``rtol = 1e-10`` so that the integration error (~1e-10) stays far below the
+difference quotient's sensitivity.  One Jacobian costs ``2 k`` model evaluations of every
+data set (``k`` varied parameters).  ``jacobian="sensitivity"`` integrates forward
+sensitivities instead (:mod:`rheoframe.fit.sensitivities`: one augmented solve per startup,
+the implicit function theorem at steady states; central differences for other protocols):
+~1e4 times more accurate at the same ``rtol`` but, through the generic compiled kernel on
+the ``m (1 + k)`` augmented unknowns, 2-4 times slower per Jacobian, so not the default
+(measured by ``benchmarks/fit_jacobian.py``, tabled in ``docs/fitting.md``).
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ from rheoframe.fit.mapping import SCALES
 
 __all__ = ["FitProblem", "model_class", "JACOBIANS"]
 
-JACOBIANS = ("central", "forward", "2-point")
+JACOBIANS = ("central", "forward", "2-point", "sensitivity")
 _FAILED = 1e8   # residual returned where a trial parameter set cannot be integrated
 
 
@@ -95,8 +96,10 @@ class FitProblem:
         Parameters fixed for every data set.
     solver : Solver, optional
         Integrator for the model (default: RODAS5 at ``rtol = 1e-10``).
-    jacobian : {"central", "forward", "2-point"}
-        Central or forward differences with the steps above, or scipy's own ``"2-point"``.
+    jacobian : {"central", "forward", "2-point", "sensitivity"}
+        Central or forward differences with the steps above, scipy's own ``"2-point"``, or
+        forward sensitivities (``"sensitivity"``; central differences for data sets whose
+        protocol they do not cover).
     """
 
     def __init__(self, model, datasets: Sequence[Dataset], vary: Iterable[str], *,
@@ -215,14 +218,16 @@ class FitProblem:
 
     # --- model evaluation ----------------------------------------------------------------
 
-    def predict(self, theta: np.ndarray, dataset: Dataset,
-                x: np.ndarray | None = None) -> dict[str, np.ndarray]:
-        """Model columns for ``dataset`` at its x values (or at ``x``), scales applied."""
+    def predict(self, theta: np.ndarray, dataset: Dataset, x: np.ndarray | None = None, *,
+                solver=None) -> dict[str, np.ndarray]:
+        """Model columns for ``dataset`` at its x values (or at ``x``), scales applied;
+        integrated with ``solver`` (default: the problem's).
+        """
         values = self.values(theta, dataset)
         model_values = {k: v for k, v in values.items() if k not in SCALES}
         material = self.model(**model_values)
         grid = self._grids.get(id(dataset)) if x is None else None
-        cols = (grid or dataset.grid(x)).run(material, solver=self.solver)
+        cols = (grid or dataset.grid(x)).run(material, solver=solver or self.solver)
         for name, scale in SCALES.items():
             cols = scale.apply(cols, values.get(name, scale.parameter.default))  # type: ignore[arg-type]
         return cols
@@ -248,42 +253,68 @@ class FitProblem:
 
     def residuals(self, theta: np.ndarray) -> np.ndarray:
         """Weighted residuals ``(model - data) / error``, shape ``(n_points,)``."""
+        return np.concatenate([self._residuals_of(theta, d) for d in self.datasets])
+
+    def _residuals_of(self, theta: np.ndarray, d: Dataset) -> np.ndarray:
+        """The weighted residuals of one data set (``_FAILED`` where it cannot be run)."""
         from rheoframe.solvers import SolverError
 
+        try:
+            cols = self.predict(theta, d)
+        except (SolverError, ValueError, FloatingPointError):
+            self.failures += 1
+            return np.full(d.n_points, _FAILED)
         parts = []
-        for d in self.datasets:
-            try:
-                cols = self.predict(theta, d)
-            except (SolverError, ValueError, FloatingPointError):
-                self.failures += 1
-                parts.append(np.full(d.n_points, _FAILED))
-                continue
-            for name, obs in d.observed.items():
-                r = cols[name] - obs
-                if name in d.errors:
-                    r = r / d.errors[name]
-                parts.append(np.where(np.isfinite(r), r, _FAILED))
+        for name, obs in d.observed.items():
+            r = cols[name] - obs
+            if name in d.errors:
+                r = r / d.errors[name]
+            parts.append(np.where(np.isfinite(r), r, _FAILED))
         return np.concatenate(parts)
 
     def jacobian(self, theta: np.ndarray, r0: np.ndarray | None = None) -> np.ndarray:
-        """``d residuals / d theta``, shape ``(n_points, k)``, by finite differences."""
+        """``d residuals / d theta``, shape ``(n_points, k)``: by forward sensitivities
+        (``"sensitivity"``, :mod:`rheoframe.fit.sensitivities`; central differences for a
+        data set they do not cover) or by finite differences.
+        """
         theta = np.asarray(theta, dtype=float)
-        central = self.jacobian_method == "central"
+        if self.jacobian_method != "sensitivity":
+            return self._differences(self.residuals, theta, r0,
+                                     self.jacobian_method == "central")
+        from rheoframe.fit.sensitivities import dataset_jacobian
+        from rheoframe.material import NotSupported
+        from rheoframe.solvers import SolverError
+
+        blocks = []
+        for d in self.datasets:
+            try:
+                block = dataset_jacobian(self, theta, d)
+            except (SolverError, ValueError, FloatingPointError, NotSupported):
+                block = None
+            if block is None or not np.all(np.isfinite(block)):
+                block = self._differences(lambda th, d=d: self._residuals_of(th, d), theta,
+                                          None, True)
+            blocks.append(block)
+        return np.vstack(blocks)
+
+    def _differences(self, fun, theta: np.ndarray, r0: np.ndarray | None,
+                     central: bool) -> np.ndarray:
+        """``d fun / d theta`` by central (or forward) differences with the steps above."""
         if r0 is None and not central:
-            r0 = self.residuals(theta)
-        J = np.empty((self.n_points, theta.size))
+            r0 = fun(theta)
+        columns = []
         for j, t in enumerate(theta):
             h = 1e-4 * max(abs(t), 1e-3)
             up, down = t + h <= self.upper[j], t - h >= self.lower[j]
             if central and up and down:
-                J[:, j] = (self.residuals(self._shift(theta, j, h))
-                           - self.residuals(self._shift(theta, j, -h))) / (2 * h)
+                columns.append((fun(self._shift(theta, j, h))
+                                - fun(self._shift(theta, j, -h))) / (2 * h))
                 continue
             if r0 is None:
-                r0 = self.residuals(theta)
+                r0 = fun(theta)
             s = h if up else -h
-            J[:, j] = (self.residuals(self._shift(theta, j, s)) - r0) / s
-        return J
+            columns.append((fun(self._shift(theta, j, s)) - r0) / s)
+        return np.stack(columns, axis=1)
 
     @staticmethod
     def _shift(theta: np.ndarray, j: int, h: float) -> np.ndarray:
