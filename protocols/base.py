@@ -9,7 +9,11 @@ Every protocol is a frozen dataclass that subclasses :class:`Protocol`:
   :class:`~rheoframe.response.Result`; ``options`` go to ``material.respond``;
 - ``to_dict()`` gives plain data (``{"name": "Startup", "rate": 0.001, ...}``) and
   :meth:`Protocol.from_dict` rebuilds the protocol from it, looked up by name in the
-  registry (:func:`get`, :func:`registry`), so sweep and fit spec files can name protocols.
+  registry (:func:`get`, :func:`registry`), so sweep and fit spec files can name protocols;
+- what a fit needs is declared: :attr:`Protocol.axes` (the data columns its results can be
+  tabulated against), :attr:`Protocol.measured_axes`, :attr:`Protocol.relaxation` and
+  :meth:`Protocol.for_data` (the protocol built so that its outputs fall on a data set's x
+  values), so :mod:`rheoframe.fit` asks the protocol and never switches on its name.
 """
 
 from __future__ import annotations
@@ -27,7 +31,7 @@ from rheoframe.material import Material
 from rheoframe.plain import plain
 from rheoframe.solvers import SolverError
 
-__all__ = ["Protocol", "get", "registry", "check_material"]
+__all__ = ["Protocol", "get", "registry", "check_material", "settings_from_data", "at_times"]
 
 _REGISTRY: dict[str, type[Protocol]] = {}
 
@@ -39,6 +43,35 @@ def check_duration(strain: float, rate: float, strain_name: str = "strain") -> N
     if not math.isfinite(float(strain) / float(rate)):     # float division overflows to inf
         raise ValueError(f"{strain_name} / rate = {strain:g} / {rate:g} overflows: the run's "
                          f"duration must be a finite time (< {np.finfo(float).max:.3g})")
+
+
+def settings_from_data(settings: dict, keys, x_name: str) -> None:
+    """``ValueError`` if ``settings`` give any of ``keys``, which the data's ``x_name``
+    column determines (for :meth:`Protocol.for_data`).
+    """
+    for key in keys:
+        if key in settings:
+            raise ValueError(f"settings.{key} comes from the data's {x_name!r} column; do not "
+                             f"give it")
+
+
+def at_times(protocol: Protocol, times: np.ndarray) -> Protocol:
+    """``protocol`` with its output times (``times()``) replaced by ``times``, nothing else
+    changed (for :meth:`Protocol.for_data` of protocols whose ``run`` outputs at
+    ``self.times()``: a startup at a data set's irregular times, a relaxation).
+
+    A private subclass overriding ``times()``; its name starts with ``_`` so that the
+    registry does not record it, then takes the protocol's own name for messages and
+    ``to_dict``.
+    """
+    cls = type(protocol)
+    frozen = np.array(times, dtype=float)
+    frozen.setflags(write=False)
+    sub = type(f"_{cls.__name__}AtDataTimes", (cls,),
+               {"times": lambda self: frozen, "__module__": __name__,
+                "__doc__": f"{cls.__name__} with its outputs at the data's times."})
+    sub.__name__ = sub.__qualname__ = cls.__name__
+    return sub(**{f.name: getattr(protocol, f.name) for f in dataclasses.fields(protocol)})
 
 
 def check_material(protocol: Protocol, material) -> None:
@@ -57,9 +90,26 @@ class Protocol(ABC):
     rules : dict of str to rule
         The check (and coercion) of each setting, e.g. ``{"rate": Real(0)}``; applied in
         ``__post_init__``.  Cross-setting checks go in :meth:`check`.
+    axes : tuple of str
+        The data columns a fit can tabulate this protocol's results against (``"strain"``,
+        ``"time"``, ``"rate"``, ``"frequency"``, ``"amplitude"``; the first is preferred);
+        empty (the default): the protocol cannot be fitted (e.g. one ``Oscillatory``).
+    measured_axes : tuple of str
+        Columns named like an axis that the protocol measures rather than imposes (a
+        creep's ``strain`` and ``rate``): observables, not axes, in its data.
+    axis_setting : str or None
+        The array-valued setting that is the data's x column itself (``"rates"`` of a flow
+        curve), used by the default :meth:`for_data`.
+    relaxation : bool
+        The outputs are times after a step, jump or stop, log-spaced over decades by
+        default (a fit draws them on a log time axis where the data span decades).
     """
 
     rules: ClassVar[dict[str, Any]] = {}
+    axes: ClassVar[tuple[str, ...]] = ()
+    measured_axes: ClassVar[tuple[str, ...]] = ()
+    axis_setting: ClassVar[str | None] = None
+    relaxation: ClassVar[bool] = False
 
     def __init_subclass__(cls, **kwargs) -> None:
         super().__init_subclass__(**kwargs)
@@ -77,6 +127,43 @@ class Protocol(ABC):
     @abstractmethod
     def run(self, material: Material, **options):
         """Drive ``material``; ``options`` go to ``material.respond`` where they apply."""
+
+    @classmethod
+    def for_data(cls, settings: dict, x_name: str,
+                 x: np.ndarray) -> tuple[Protocol, np.ndarray | None]:
+        """The protocol whose :meth:`run` has outputs at a data set's x values.
+
+        The default puts ``x`` in the setting :attr:`axis_setting`; protocols whose x column
+        sets a grid (a startup's strains, a relaxation's times) override this.
+
+        Parameters
+        ----------
+        settings : dict
+            The settings the data do not determine (e.g. ``{"rate": 1e-3}``).
+        x_name : str
+            The data's x column, one of :attr:`axes`.
+        x : ndarray, shape (n,)
+            Its strictly increasing values.
+
+        Returns
+        -------
+        protocol : Protocol
+            Built from ``settings`` and ``x``.
+        index : ndarray of int, shape (n,), or None
+            The outputs of ``protocol.run`` at the data's x values (``None``: all of them).
+
+        Raises
+        ------
+        ValueError
+            If ``settings`` give what the data determine, or lack what the protocol needs.
+        TypeError
+            If a setting is unknown or missing.
+        """
+        if cls.axis_setting is None:
+            raise ValueError(f"{cls.__name__} declares no axis_setting: override "
+                             f"{cls.__name__}.for_data to fit it")
+        settings_from_data(settings, (cls.axis_setting,), x_name)
+        return cls(**settings, **{cls.axis_setting: x}), None
 
     def to_dict(self) -> dict[str, Any]:
         """The protocol as plain data: ``{"name": <class name>, <setting>: <value>, ...}``."""

@@ -18,6 +18,7 @@ from .step_strain import (
     check_relaxation_grid,
     last_state,
     plain_state,
+    relaxation_for_data,
     relaxation_times,
 )
 
@@ -69,6 +70,9 @@ class Cessation(Protocol):
 
     rules = {"rate": Real(0.0), "strain_before": Real(0.0, optional=True, allow_inf=True),
              **GRID_RULES}
+    axes = ("time",)
+    relaxation = True
+    for_data = classmethod(relaxation_for_data)
 
     def check(self) -> None:
         """A finite shear before the stop must last a finite time, and the output grid must

@@ -12,7 +12,12 @@ from rheoframe.response import Response
 from rheoframe.validation import Real
 
 from .base import Protocol, check_material
-from .step_strain import GRID_RULES, check_relaxation_grid, relaxation_times
+from .step_strain import (
+    GRID_RULES,
+    check_relaxation_grid,
+    relaxation_for_data,
+    relaxation_times,
+)
 
 __all__ = ["Creep"]
 
@@ -64,6 +69,10 @@ class Creep(Protocol):
     decades: float = 6.0
 
     rules = {"stress": Real(0.0), **GRID_RULES}
+    axes = ("time",)
+    measured_axes = ("strain", "rate")    # what holds the stress is measured
+    relaxation = True
+    for_data = classmethod(relaxation_for_data)
 
     def check(self) -> None:
         """The output grid must be representable

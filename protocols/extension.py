@@ -26,6 +26,7 @@ from rheoframe.validation import Integer, Real
 
 from .base import Protocol, check_duration, check_material
 from .flow_curve import FlowCurve
+from .startup import strain_grid_for_data
 
 __all__ = ["PlanarExtension", "ExtensionalFlowCurve", "extensional_viscosity"]
 
@@ -85,6 +86,15 @@ class PlanarExtension(Protocol):
     n: int = 2001
 
     rules = {"rate": Real(0.0), "strain": Real(0.0), "n": Integer(2)}
+    axes = ("strain", "time")
+
+    @classmethod
+    def for_data(cls, settings: dict, x_name: str,
+                 x: np.ndarray) -> tuple[Protocol, np.ndarray | None]:
+        """The extension at ``settings["rate"]`` with outputs at the data's Hencky strains
+        or times (:func:`~rheoframe.protocols.startup.strain_grid_for_data`).
+        """
+        return strain_grid_for_data(cls, settings, x_name, x)
 
     def check(self) -> None:
         """The duration ``strain / rate`` must be a finite time."""

@@ -49,6 +49,8 @@ class FlowCurve(Protocol):
     #: The flow pattern whose steady states are computed.
     kind: ClassVar[str] = "simple_shear"
     rules = {"rates": RealArray(0.0), "options": _options}
+    axes = ("rate",)
+    axis_setting = "rates"
 
     def outputs(self, stress: np.ndarray) -> dict[str, np.ndarray]:
         """Protocol outputs from the steady stresses ``(n, 2, 2)``."""

@@ -477,6 +477,8 @@ class FrequencySweep(Protocol):
 
     rules = {"frequencies": RealArray(0.0), "amplitude": Real(0.0),
              "points_per_cycle": Integer(32)}
+    axes = ("frequency",)
+    axis_setting = "frequencies"
 
     def run(self, material, **options) -> SweepResult:
         """One :class:`Oscillatory` per frequency; ``options`` as there."""
@@ -506,6 +508,8 @@ class AmplitudeSweep(Protocol):
 
     rules = {"amplitudes": RealArray(0.0), "frequency": Real(0.0),
              "points_per_cycle": Integer(32)}
+    axes = ("amplitude",)
+    axis_setting = "amplitudes"
 
     def run(self, material, **options) -> SweepResult:
         """One :class:`Oscillatory` per amplitude; ``options`` as there."""

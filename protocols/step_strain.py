@@ -13,10 +13,10 @@ from rheoframe.material import NotSupported
 from rheoframe.response import Response
 from rheoframe.validation import Choice, Integer, Real
 
-from .base import Protocol, check_material
+from .base import Protocol, at_times, check_material, settings_from_data
 
 __all__ = ["StepStrain", "relaxation_times", "check_relaxation_grid", "plain_state",
-           "GRID_RULES"]
+           "relaxation_for_data", "GRID_RULES"]
 
 SPACINGS = ("log", "linear")
 
@@ -87,6 +87,32 @@ def check_relaxation_grid(duration: float, n: int, spacing: str = "log",
                      f"a smaller n)")
 
 
+def relaxation_for_data(cls: type, settings: dict, x_name: str,
+                        x: np.ndarray) -> tuple[Protocol, np.ndarray | None]:
+    """:meth:`Protocol.for_data` of a relaxation or creep (outputs at ``times()``, from the
+    step, the stress jump or the stop): the protocol at the data's own times, whatever
+    their spacing (:func:`~rheoframe.protocols.base.at_times`; everything else, the step,
+    the stress jump, the shear before the stop, is the protocol's own code).  Where the
+    data start after ``t = 0``, ``t = 0`` is prepended and ``index`` drops it.
+
+    Raises
+    ------
+    ValueError
+        Where ``settings`` give ``duration``, ``n``, ``spacing`` or ``decades`` (the time
+        column sets them), or a time is negative.
+    """
+    settings_from_data(settings, ("duration", "n", "spacing", "decades"), x_name)
+    if x[0] < 0:
+        raise ValueError(f"{cls.__name__} times are measured from the start of the "
+                         f"relaxation or creep and must be >= 0; the first is {x[0]:g}")
+    times, index = x, None
+    if times[0] > 0:
+        times = np.concatenate([[0.0], times])
+        index = np.arange(1, times.size)
+    protocol = cls(**settings, duration=float(times[-1]), n=int(times.size))
+    return at_times(protocol, times), index
+
+
 def plain_state(fields: dict) -> dict:
     """A state by field name as JSON-ready data (floats and nested lists)."""
     return {k: np.asarray(v, dtype=float).tolist() for k, v in fields.items()}
@@ -148,6 +174,9 @@ class StepStrain(Protocol):
     decades: float = 6.0
 
     rules = {"amplitude": Real(0.0), **GRID_RULES, "ramp_time": Real(0.0, optional=True)}
+    axes = ("time",)
+    relaxation = True
+    for_data = classmethod(relaxation_for_data)
 
     def check(self) -> None:
         """The output grid must be strictly increasing (:func:`check_relaxation_grid`)."""

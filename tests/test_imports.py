@@ -18,7 +18,7 @@ PLUG_INS = ("rheoframe.models", "rheoframe.protocols")
 NOT_CORE = ("rheoframe.fit", "rheoframe.sweep")
 #: Applications that still import plug-ins at module level (issue 19, items 3 and 6, move
 #: them out or make the protocols declare what the fit needs); nothing may join them.
-APPLICATIONS = {"rheoframe.figures", "rheoframe.fit.grid"}
+APPLICATIONS = {"rheoframe.figures"}
 
 
 def _modules() -> dict[str, Path]:

@@ -18,7 +18,7 @@ import numpy as np
 
 from .columns import result_columns
 from .dataset import Dataset
-from .grid import X_COLUMNS, axis_columns, fittable_class
+from .grid import axis_columns, fittable_class, x_columns
 
 __all__ = ["read_table", "from_frame", "load_dataset", "from_result", "from_store",
            "relative_errors"]
@@ -169,10 +169,9 @@ def from_frame(frame, protocol: str, *, settings: Mapping | None = None,
     names = [str(c).strip() for c in frame.columns]
     frame = frame.set_axis(names, axis=1)
     try:
-        fittable_class(protocol)
+        allowed = fittable_class(protocol).axes
     except ValueError as exc:
         raise ValueError(f"{source}: {exc}") from None
-    allowed = X_COLUMNS[protocol]
     if x is None:
         x = next((c for c in allowed if c in names), None)
         if x is None:
@@ -260,12 +259,12 @@ def from_result(result, columns: Iterable[str], *, errors: Mapping | None = None
         protocol = proto["name"]
     if settings is None:
         settings = {k: v for k, v in (proto or {}).items() if k not in _FROM_X}
-        if protocol in ("Startup", "PlanarExtension") and "rate" not in settings:
+        if "strain" in x_columns(protocol) and "rate" not in settings:   # a startup's rate
             flow = getattr(result, "flow", None) or {}
             if flow.get("rate") is not None:
                 settings["rate"] = float(flow["rate"])
     cols = result_columns(result)
-    allowed = X_COLUMNS.get(protocol, ())
+    allowed = x_columns(protocol)
     x = x or next((c for c in allowed if c in cols), None)
     if x is None:
         raise ValueError(f"{source}: the result has no x column from {list(allowed)}")

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .grid import X_COLUMNS, ProtocolGrid, fittable_class
+from .grid import ProtocolGrid, fittable_class
 
 __all__ = ["Dataset"]
 
@@ -39,7 +39,8 @@ class Dataset:
         Protocol name, e.g. ``"Startup"``, ``"FlowCurve"``, ``"FrequencySweep"``.
     x_name : str
         The independent variable: ``strain``, ``time``, ``rate``, ``frequency`` or
-        ``amplitude`` (which ones a protocol accepts: :data:`~rheoframe.fit.grid.X_COLUMNS`).
+        ``amplitude`` (which ones a protocol accepts: its ``axes``,
+        :data:`~rheoframe.fit.grid.X_COLUMNS`).
     x : ndarray, shape (n,)
         Strictly increasing x values.
     observed : dict of str to ndarray, each shape (n,)
@@ -77,10 +78,9 @@ class Dataset:
 
     def __post_init__(self) -> None:
         try:
-            fittable_class(self.protocol)
+            allowed = fittable_class(self.protocol).axes
         except ValueError as exc:
             raise ValueError(f"{self.source}: {exc}") from None
-        allowed = X_COLUMNS[self.protocol]
         if self.x_name not in allowed:
             raise ValueError(f"{self.source}: {self.protocol} data need an x column from "
                              f"{allowed}, got {self.x_name!r}")

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .dataset import Dataset
-from .grid import RELAXATIONS
+from .grid import is_relaxation
 from .problem import FitProblem
 from .report import FitResult
 
@@ -91,9 +91,10 @@ def dense_x(dataset: Dataset, n: int = 300) -> np.ndarray:
     x = dataset.x
     if dataset.x_name in _LOG_AXES and x[0] > 0:
         return np.geomspace(x[0], x[-1], n)
-    if dataset.protocol in ("Startup", "PlanarExtension") and x[0] >= 0:
+    relaxation = is_relaxation(dataset.protocol)
+    if dataset.x_name in ("strain", "time") and not relaxation and x[0] >= 0:
         return np.linspace(0.0, x[-1], n)
-    if dataset.protocol in RELAXATIONS:
+    if relaxation:
         first = x[x > 0][0]
         if x[-1] >= 100 * first:
             grid = np.geomspace(first, x[-1], n)
@@ -133,7 +134,7 @@ def _rc() -> dict:
 def _log_x(d: Dataset) -> bool:
     if d.x[0] <= 0:
         return False
-    return d.x_name in _LOG_AXES or (d.protocol in RELAXATIONS and d.x[-1] >= 100 * d.x[0])
+    return d.x_name in _LOG_AXES or (is_relaxation(d.protocol) and d.x[-1] >= 100 * d.x[0])
 
 
 def fit_figure(problem: FitProblem, result: FitResult, index: int,
