@@ -25,9 +25,10 @@ def _options(name: str, value) -> dict:
 class FlowCurve(Protocol):
     """Steady states of simple shear at each of ``rates``.
 
-    Uses the material's ``steady_states(kind, rates)`` (closed forms or verified
+    Uses the material's ``steady_states(kind, rates)``, a
+    :class:`~rheoframe.material.SteadyState` with one row per rate (closed forms or verified
     integration for continuum models; one ``steady_state(flow)`` per rate by default, e.g.
-    simulation averages).
+    simulation averages); its ``method`` and ``info`` go into the result's ``info``.
 
     Parameters
     ----------
@@ -63,8 +64,9 @@ class FlowCurve(Protocol):
         check_material(self, material)
         options = {**self.options, **options}
         with self.failures(material), np.errstate(over="ignore", invalid="ignore"):
-            stress, fields, info = material.steady_states(self.kind, self.rates, **options)
-        stress = np.asarray(stress, dtype=float)
+            steady = material.steady_states(self.kind, self.rates, **options)
+        stress, fields = np.asarray(steady.stress, dtype=float), steady.fields
+        info = {"method": steady.method, **steady.info}
         finite = np.isfinite(stress).all(axis=(1, 2))
         for values in fields.values():
             finite &= np.isfinite(np.asarray(values, dtype=float)).reshape(len(finite),

@@ -1,11 +1,10 @@
 """Strain-controlled oscillatory shear (SAOS and LAOS) and frequency/amplitude sweeps.
 
 ``gamma(t) = g0 sin(w t)``: the signed rate ``g0 w cos(w t)`` drives the orientation, its
-magnitude drives the perimeter and the fluidity.  The periodic state is found by Newton
-shooting on the one-period map (finite-difference monodromy matrix), which costs a few
-dozen periods however slowly the transient decays (strain-driven fluidity relaxes over a
-strain of order one, i.e. ``~1/(4 g0)`` periods); it is then verified by integrating two
-more periods and reporting their difference.  The last period is analysed by
+magnitude drives the perimeter and the fluidity.  The protocol builds the flow and asks the
+material for its periodic state (:meth:`~rheoframe.material.Material.periodic_state`:
+Newton shooting on the half-period map, or plain integration until periodic, verified
+either way; :mod:`rheoframe.periodic`); the last period is analysed by
 :func:`rheoframe.laos.analyse_oscillation`.
 """
 
@@ -18,19 +17,14 @@ from typing import Any
 import numpy as np
 
 from rheoframe.flow import Flow
-from rheoframe.layout import StateLayout
+from rheoframe.periodic import METHODS, PeriodicState
 from rheoframe.response import Response, Result
-from rheoframe.solvers import Rosenbrock, SolverError
 from rheoframe.validation import Choice, Integer, Real, RealArray
 
 from .base import Protocol, check_material
-from .step_strain import last_state
 
 __all__ = ["Oscillatory", "OscillatoryResult", "FrequencySweep", "AmplitudeSweep",
            "SweepResult"]
-
-_SHOOTING_SOLVER = Rosenbrock(rtol=1e-10)
-
 
 def _analysis_class():
     from rheoframe.laos import OscillationAnalysis
@@ -178,11 +172,6 @@ class OscillatoryResult(Result):
                    meta["periodicity"], meta["periods"], meta.get("protocol"))
 
 
-def _reflection(layout: StateLayout) -> np.ndarray:
-    """Signs of the state vector's entries under ``y -> -y``: tensors' ``xy`` flip."""
-    return np.array([-1.0 if v.component == "xy" else 1.0 for v in layout.variables])
-
-
 @dataclass(frozen=True)
 class Oscillatory(Protocol):
     """Oscillatory shear ``gamma = amplitude sin(frequency t)`` until periodic.
@@ -217,7 +206,7 @@ class Oscillatory(Protocol):
 
     rules = {"amplitude": Real(0.0), "frequency": Real(0.0), "cycles": Integer(1),
              "points_per_cycle": Integer(32), "tol": Real(0.0, 1.0),
-             "method": Choice(("shooting", "integrate")), "max_cycles": Integer(1)}
+             "method": Choice(METHODS), "max_cycles": Integer(1)}
 
     @property
     def flow(self) -> Flow:
@@ -229,157 +218,39 @@ class Oscillatory(Protocol):
         """Period ``2 pi / frequency``, in time units."""
         return 2 * np.pi / self.frequency
 
-    def _period(self, material, state, k: int, n: int, options: dict,
-                span: float = 1.0) -> Response:
-        """Period ``k`` (or its first ``span`` fraction) from ``state``: the flow is periodic,
-        so it is integrated from ``t = 0`` and reported from ``t = k T``.
-        """
-        times = span * self.period * np.linspace(0.0, 1.0, n)
-        where = f"period {k} (t = {k * self.period:.6g} to {(k + span) * self.period:.6g})"
-        with self.failures(material, where):
-            try:
-                r = material.respond(self.flow, times, initial=state, **options)
-            except ValueError as exc:
-                if state is None:
-                    raise
-                # a state the integration itself produced was refused: a numerical failure
-                raise SolverError(f"the state reached by integration was rejected: {exc}; "
-                                  f"tighten the solver tolerances or use fewer, longer "
-                                  f"steps (max_step)") from None
-        return dataclasses.replace(r, time=times + k * self.period)
-
-    def _half(self, material, x, layout: StateLayout, k: int, n: int, options: dict):
-        """The half-period map followed by the reflection ``y -> -y``: ``R P_half(x)``, and
-        each component's largest magnitude over the half period.
-
-        ``gd(t + T/2) = -gd(t)`` and a frame-invariant model commutes with the reflection
-        ``R`` (tensors' ``xy`` components change sign), so a fixed point of ``R P_half`` is
-        periodic; ``R`` turns the near-neutral mode of the orientation's mean (it relaxes at
-        the fluidity, ~0 at small amplitude) into a well-conditioned one.
-        """
-        r = self._period(material, layout.unpack(x), k, n, options, span=0.5)
-        path = np.array([layout.pack({name: v[i] for name, v in r.fields.items()})
-                         for i in range(n)]) * _reflection(layout)
-        return path[-1], np.abs(path).max(axis=0)
-
-    def _shoot(self, material, state, k: int, options: dict):
-        """Newton on ``x -> R P_half(x) - x`` (see :meth:`_half`) in variables scaled by
-        each component's size over the half period, with a finite-difference Jacobian.
-
-        Directions along which ``R P_half - I`` is singular to within the integration's
-        accuracy (modes that relax over ~1e6 periods or more: the fluidity at amplitudes
-        below ~1e-6) are left as the transient from rest left them: a Newton step there
-        would only amplify the integration error.  An accelerator only: returns the best
-        iterate and the periods it cost; :meth:`run` verifies periodicity.
-        """
-        layout = StateLayout.of_state(state)
-        x = layout.pack(state)
-        free = np.flatnonzero(x != 0.0)          # identically-zero components stay zero
-        halves, best, best_norm, stalls = 0, x, np.inf, 0
-        for iteration in range(8):
-            try:
-                px, size = self._half(material, x, layout, k, 17, options)
-            except (SolverError, ValueError):    # a Newton step left the valid states
-                if iteration == 0:
-                    raise
-                break
-            halves += 1
-            scale = np.maximum(np.maximum(size, np.abs(x)), 1e-300)[free]
-            residual = (px - x)[free] / scale
-            norm = np.abs(residual).max()
-            stalls = 0 if norm < 0.5 * best_norm else stalls + 1
-            if norm < best_norm:
-                best, best_norm = px, norm
-            if norm <= 1e-10 or stalls == 2:     # converged, or at the integration's accuracy
-                break
-            M = np.empty((free.size, free.size))
-            for col, j in enumerate(free):
-                xp = x.copy()
-                xp[j] += 1e-4 * scale[col]
-                M[:, col] = (self._half(material, xp, layout, k, 2, options)[0] - px)[free] / (
-                    1e-4 * scale)
-                halves += 1
-            U, sv, Vt = np.linalg.svd(M - np.eye(free.size))
-            keep = sv > 1e-6
-            x = x.copy()
-            x[free] += scale * (Vt[keep].T @ ((U[:, keep].T @ -residual) / sv[keep]))
-        return layout.unpack(best), (halves + 1) // 2
-
-    def _not_periodic(self, material, periods: int, change: float) -> SolverError:
-        return SolverError(f"{self.describe()} on {material!r}: not periodic after "
-                           f"{periods} periods (change {change:.2e} > tol {self.tol:g})")
-
-    def _result(self, response: Response, change: float, periods: int,
-                window: slice = slice(None)) -> OscillatoryResult:
-        """Analyse ``response[window]`` (the last period) and record the protocol."""
+    def _result(self, periodic: PeriodicState) -> OscillatoryResult:
+        """Analyse the last period of ``periodic`` and record the protocol."""
         from rheoframe.laos import analyse_oscillation
 
-        analysis = analyse_oscillation(response.time[window], response.strain[window],
-                                       response.shear_stress[window],
-                                       frequency=self.frequency, amplitude=self.amplitude)
-        response = self.finish(response, periodicity=change, periods=periods)
-        return OscillatoryResult(response, analysis, change, periods, self.to_dict())
-
-    def _run_once(self, material, options: dict) -> OscillatoryResult:
-        """For materials that cannot restart from a given state (simulations): one run of
-        ``cycles`` periods; the last is analysed and compared with the one before.
-        """
-        if self.cycles < 2:
-            raise ValueError(f"cycles = {self.cycles} must be >= 2 to check periodicity in a "
-                             f"single run ({type(material).__name__} cannot restart)")
-        n = self.points_per_cycle
-        times = self.period * np.arange(self.cycles * n + 1) / n
-        with self.failures(material):
-            r = material.respond(self.flow, times, **options)
-        last, before = slice(-n - 1, None), slice(-2 * n - 1, -n)
-        scale = np.abs(r.shear_stress[last]).max()
-        change = np.abs(r.shear_stress[last] - r.shear_stress[before]).max() / scale
-        if not change <= self.tol:
-            raise self._not_periodic(material, self.cycles, change)
-        return self._result(r, change, self.cycles, window=last)
+        r, window = periodic.response, periodic.window
+        analysis = analyse_oscillation(r.time[window], r.strain[window],
+                                       r.shear_stress[window], frequency=self.frequency,
+                                       amplitude=self.amplitude)
+        response = self.finish(r, periodicity=periodic.periodicity, periods=periodic.periods)
+        return OscillatoryResult(response, analysis, periodic.periodicity, periodic.periods,
+                                 self.to_dict())
 
     def run(self, material, **options) -> OscillatoryResult:
         """Periodic response of ``material``; raises if it is not periodic to ``tol``.
 
-        ``options`` go to ``material.respond``; ``solver`` defaults to a tight Rosenbrock
-        (``rtol = 1e-10``) for continuum models.  Materials that cannot restart from a
-        given state (the vertex model) are run once for ``cycles`` periods (choose
-        ``cycles`` and a ``tol`` that suits their noise).
+        The material's :meth:`~rheoframe.material.Material.periodic_state` does the work;
+        ``options`` go to ``material.respond`` (continuum models: ``solver`` defaults to a
+        tight Rosenbrock, ``rtol = 1e-10``).  Materials that cannot restart from a given
+        state (the vertex model) are run once for ``cycles`` periods (choose ``cycles`` and a
+        ``tol`` that suits their noise).
+
+        Raises
+        ------
+        SolverError
+            Not periodic to ``tol``, or an integration failed; the message names this
+            protocol, the material and the period.
         """
         check_material(self, material)
-        if not material.capabilities.restart:
-            return self._run_once(material, options)
-        options = dict(options)
-        if options.get("solver") is None:
-            options["solver"] = _SHOOTING_SOLVER
-        r = self._period(material, None, 0, 2, options)
-        k, periods = 1, 1
-        state = last_state(r)
-        if self.method == "shooting":
-            for k in range(1, self.cycles):
-                r = self._period(material, state, k, 2, options)
-                state = last_state(r)
-            k = self.cycles
-            periods = k
-            state, used = self._shoot(material, state, k, options)
-            periods += used
-        # verify (and, after shooting, polish by a few periods of plain integration)
-        limit = self.max_cycles if self.method == "integrate" else periods + 12
-        n = self.points_per_cycle + 1
-        first = self._period(material, state, k, n, options)
-        periods += 1
-        while True:
-            state = last_state(first)
-            second = self._period(material, state, k + 1, n, options)
-            periods += 1
-            scale = np.abs(second.shear_stress).max()
-            change = np.abs(second.shear_stress - first.shear_stress).max() / scale
-            if change <= self.tol or periods >= limit:
-                break
-            first, k = second, k + 1
-        if not change <= self.tol:
-            raise self._not_periodic(material, periods, change)
-        return self._result(second, change, periods)
+        with self.failures(material):
+            periodic = material.periodic_state(
+                self.flow, cycles=self.cycles, points_per_cycle=self.points_per_cycle,
+                tol=self.tol, method=self.method, max_cycles=self.max_cycles, **options)
+        return self._result(periodic)
 
 
 @dataclass(frozen=True, eq=False)

@@ -10,7 +10,10 @@ law, the vertex model by simulation.  What else a material can do it *declares*,
   exact step limit) and ``stress_control`` (``respond(ShearStress(S0), times)``: creep);
 - methods with defaults: :meth:`Material.steady_state` (raises :class:`NotSupported` unless
   overridden), :meth:`Material.steady_states` (one :meth:`steady_state` per rate unless
-  overridden) and :meth:`Material.closed_form_steady` (``None``: no closed form).
+  overridden; both return a :class:`SteadyState`, the second with a leading rate axis),
+  :meth:`Material.closed_form_steady` (``None``: no closed form) and
+  :meth:`Material.periodic_state` (the periodic response to a periodic flow,
+  :mod:`rheoframe.periodic`: period by period where the material can restart, else one run).
 
 Protocols read these flags and call these methods; they never test a material's class.
 """
@@ -24,9 +27,10 @@ from typing import ClassVar
 import numpy as np
 
 from .flow import SIMPLE_SHEAR, Flow
+from .periodic import PeriodicState, periodic_state, single_run
 from .response import Response
 
-__all__ = ["Material", "SteadyState", "Capabilities", "NotSupported"]
+__all__ = ["Material", "SteadyState", "PeriodicState", "Capabilities", "NotSupported"]
 
 
 class NotSupported(TypeError):
@@ -54,25 +58,38 @@ class Capabilities:
 
 @dataclass(frozen=True)
 class SteadyState:
-    """One steady state of a material under a steady flow.
+    """The steady state of a material under a steady flow, or one per rate.
+
+    :meth:`Material.steady_state` gives one state; :meth:`Material.steady_states` gives
+    one per rate in the same record, each array with a leading rate axis ``(n, ...)``.
 
     Attributes
     ----------
-    stress : ndarray, shape (2, 2)
+    stress : ndarray, shape (2, 2) or (n, 2, 2)
         Steady stress tensor.
     fields : dict of str to ndarray
-        Steady state fields: scalars as 0-d arrays, tensors as ``(2, 2)``.
-    stress_error : ndarray, shape (2, 2), optional
+        Steady state fields: scalars as 0-d arrays (``(n,)``), tensors as ``(2, 2)``
+        (``(n, 2, 2)``).
+    stress_error : ndarray, shape of ``stress``, optional
         Standard error of ``stress`` where it is a measured average (simulations); zeros
-        for closed forms and converged integrations.
+        (the default) for closed forms and converged integrations.
     method : str
         How it was obtained, e.g. ``"closed form"`` or ``"integration"``.
+    info : dict
+        Further run information as plain data, recorded with a flow curve (e.g. the
+        strain integrated at each rate; the default :meth:`Material.steady_states`
+        records each rate's ``stress_error``).
     """
 
     stress: np.ndarray
     fields: dict[str, np.ndarray]
-    stress_error: np.ndarray = field(default_factory=lambda: np.zeros((2, 2)))
+    stress_error: np.ndarray | None = None
     method: str = "closed form"
+    info: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.stress_error is None:
+            object.__setattr__(self, "stress_error", np.zeros(np.shape(self.stress)))
 
 
 class Material(ABC):
@@ -119,23 +136,48 @@ class Material(ABC):
 
         Returns
         -------
-        stress : ndarray, shape (n, 2, 2)
-        fields : dict of str to ndarray
-        info : dict
-            ``{"method": ..., "stress_error": (n, 2, 2) list}``.
+        SteadyState
+            Arrays with a leading rate axis (``stress`` ``(n, 2, 2)``, fields ``(n, ...)``,
+            ``stress_error`` ``(n, 2, 2)``), the first state's ``method``, and ``info``
+            ``{"stress_error": (n, 2, 2) list}``.
         """
         states = [self.steady_state(Flow.of_kind(kind, float(r)), **options) for r in rates]
-        stress = np.stack([s.stress for s in states])
-        fields = {k: np.stack([s.fields[k] for s in states]) for k in states[0].fields}
-        return stress, fields, {"method": states[0].method,
-                                "stress_error": np.stack([s.stress_error
-                                                          for s in states]).tolist()}
+        error = np.stack([s.stress_error for s in states])
+        return SteadyState(stress=np.stack([s.stress for s in states]),
+                           fields={k: np.stack([s.fields[k] for s in states])
+                                   for k in states[0].fields},
+                           stress_error=error, method=states[0].method,
+                           info={"stress_error": error.tolist()})
 
     def closed_form_steady(self, kind: str, rates: np.ndarray):
         """Exact steady states ``(stress (n, 2, 2), fields)`` under ``kind`` at ``rates``,
         or ``None`` where there is no closed form for that flow (the default).
         """
         return None
+
+    def periodic_state(self, flow: Flow, *, cycles: int = 3, points_per_cycle: int = 256,
+                       tol: float = 1e-6, method: str = "shooting", max_cycles: int = 20_000,
+                       **options) -> PeriodicState:
+        """The periodic response to the periodic (harmonic) ``flow``.
+
+        A material that declares ``capabilities.restart`` is advanced period by period and
+        its periodic state found by ``method`` (:func:`rheoframe.periodic.periodic_state`:
+        Newton shooting or plain integration, then verified); one that cannot restart is
+        run once for ``cycles`` periods from rest and its last two periods compared
+        (:func:`rheoframe.periodic.single_run`; ``method`` and ``max_cycles`` need restarts
+        and do not apply).  ``options`` go to :meth:`respond`.
+
+        Returns
+        -------
+        PeriodicState
+            The last period (``response[window]``), the periodicity reached and the periods
+            integrated.
+        """
+        if self.capabilities.restart:
+            return periodic_state(self, flow, cycles=cycles, points_per_cycle=points_per_cycle,
+                                  tol=tol, method=method, max_cycles=max_cycles, **options)
+        return single_run(self, flow, cycles=cycles, points_per_cycle=points_per_cycle, tol=tol,
+                          **options)
 
     def instantaneous_step(self, strain: float, *, shape: tuple = SIMPLE_SHEAR,
                            initial: dict | None = None) -> dict:

@@ -28,7 +28,7 @@ import numpy as np
 
 from .fields import Parameter, Scalar, SymmetricTensor
 from .flow import SIMPLE_SHEAR, Flow, Loading
-from .material import Capabilities, Material, SteadyState
+from .material import Capabilities, Material, PeriodicState, SteadyState
 from .response import Response
 
 __all__ = ["ConstitutiveModel"]
@@ -187,7 +187,7 @@ class ConstitutiveModel(Material):
                       stop_at_event=stop_at_event)
 
     def steady_states(  # type: ignore[override]
-            self, kind: str, rates, *, method: str = "auto", solver=None):
+            self, kind: str, rates, *, method: str = "auto", solver=None) -> SteadyState:
         """Steady states under a steady flow of type ``kind`` at each of ``rates``.
 
         Parameters
@@ -204,10 +204,10 @@ class ConstitutiveModel(Material):
 
         Returns
         -------
-        stress : ndarray, shape (n, 2, 2)
-        fields : dict of str to ndarray
-        info : dict
-            ``{"method": ...}`` and, for integration, the strain each rate needed.
+        SteadyState
+            One state per rate (a leading axis ``n``: ``stress`` ``(n, 2, 2)``, fields
+            ``(n, ...)``); ``method`` ``"closed form"`` or ``"integration"``, and for
+            integration ``info["strain"]``, the strain each rate needed.
         """
         from .steady import integrate_steady_state, steady_fields
 
@@ -218,7 +218,7 @@ class ConstitutiveModel(Material):
         if method != "integrate":
             result = self.closed_form_steady(kind, rates)
             if result is not None:
-                return result[0], result[1], {"method": "closed form"}
+                return SteadyState(stress=result[0], fields=result[1], method="closed form")
             if method == "closed form":
                 raise ValueError(f"{type(self).__name__} has no closed-form steady {kind}")
         stresses, field_rows, strains = [], [], []
@@ -230,13 +230,26 @@ class ConstitutiveModel(Material):
             field_rows.append(fields)
             strains.append(steady.strain)
         fields = {k: np.concatenate([f[k] for f in field_rows]) for k in field_rows[0]}
-        return np.stack(stresses), fields, {"method": "integration", "strain": strains}
+        return SteadyState(stress=np.stack(stresses), fields=fields, method="integration",
+                           info={"strain": strains})
 
     def steady_state(self, flow: Flow, **options) -> SteadyState:
         """The steady state under ``flow`` (see :meth:`steady_states`)."""
-        stress, fields, info = self.steady_states(flow.kind, [flow.rate], **options)
-        return SteadyState(stress=stress[0], fields={k: v[0] for k, v in fields.items()},
-                           method=info["method"])
+        steady = self.steady_states(flow.kind, [flow.rate], **options)
+        return SteadyState(stress=steady.stress[0],
+                           fields={k: v[0] for k, v in steady.fields.items()},
+                           method=steady.method)
+
+    def periodic_state(self, flow: Flow, *, solver=None, **settings) -> PeriodicState:
+        """The periodic response to the harmonic ``flow``, period by period
+        (:meth:`Material.periodic_state`, :func:`rheoframe.periodic.periodic_state`);
+        ``solver`` defaults to a tight Rosenbrock (``rtol = 1e-10``,
+        :data:`rheoframe.periodic.SOLVER`).
+        """
+        from .periodic import SOLVER
+
+        return super().periodic_state(flow, solver=SOLVER if solver is None else solver,
+                                      **settings)
 
     def instantaneous_step(self, strain: float, *, shape: tuple = SIMPLE_SHEAR,
                            initial: dict | None = None) -> dict:

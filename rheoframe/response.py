@@ -20,6 +20,7 @@ import importlib
 import json
 import zipfile
 import zlib
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
@@ -54,10 +55,11 @@ def _json_default(value):
     raise TypeError(f"cannot store {type(value).__name__} in a result header")
 
 
-class Result:
-    """The contract every result type meets (see the module docstring).
+class Result(ABC):
+    """The contract every result type meets (see the module docstring); abstract.
 
-    Subclasses set ``axis`` and implement :meth:`columns`, :meth:`_payload` and
+    Subclasses set ``axis``, provide ``info``, ``parameters``, ``model`` and ``protocol``
+    (fields or properties) and implement :meth:`columns`, :meth:`_payload` and
     :meth:`_restore`; they register themselves for :func:`load` by class name.
     """
 
@@ -69,17 +71,20 @@ class Result:
 
     # --- what a subclass provides ----------------------------------------------------------
 
+    @abstractmethod
     def columns(self) -> dict[str, np.ndarray]:
         """Every scalar series as a named 1-D column, the axis first."""
-        raise NotImplementedError
 
+    @abstractmethod
     def _payload(self, prefix: str) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """Arrays (keys under ``prefix``) and JSON metadata that :meth:`_restore` reads."""
-        raise NotImplementedError
 
     @classmethod
+    @abstractmethod
     def _restore(cls, arrays, meta: dict, prefix: str) -> Result:
-        raise NotImplementedError
+        """The result from what :meth:`_payload` wrote (arrays and metadata under
+        ``prefix``).
+        """
 
     # --- shared ------------------------------------------------------------------------------
 

@@ -154,6 +154,18 @@ def test_stretching_flows_bound_the_step():
     assert rf.Rosenbrock().bounded(2.0).max_step == 2.0
     assert rf.Scipy().bounded(2.0).bounded(3.0).max_step == 2.0
     assert rf.Odeint(max_step=1.0).bounded(2.0).max_step == 1.0
+
+    class Unbounded(rf.Solver):            # no max_step setting, bounded not overridden
+        def solve(self, system, y0, c, s_out, event=None, jumps=None):
+            raise AssertionError("not reached")
+
+        def describe(self):
+            return {"name": "unbounded"}
+
+    with pytest.raises(TypeError, match="Unbounded cannot bound its step"):
+        Unbounded().bounded(1.0)
+    with pytest.raises(TypeError, match="Unbounded cannot bound its step"):
+        PlanarExtension(rate=0.01, strain=1.0, n=3).run(m, solver=Unbounded())
     for solver in (rf.Scipy(rtol=1e-10), rf.Odeint()):
         np.testing.assert_allclose(PlanarExtension(rate=0.01, strain=40.0, n=3).run(
             m, solver=solver).stress, r.stress, rtol=1e-6, atol=1e-12)
@@ -169,8 +181,9 @@ def test_fluidity_closed_forms(model):
     (p - p0)(p - P) = 2 tau_p e; no steady state from e_c = (beta - 1)/tau0 on."""
     critical = (model.beta - 1) / model.tau0
     e = _rates(critical)
-    stress, fields, info = model.steady_states("planar_extension", e)
-    assert info["method"] == "closed form"
+    steady = model.steady_states("planar_extension", e)
+    assert steady.method == "closed form" and steady.stress.shape == (e.size, 2, 2)
+    stress, fields = steady.stress, steady.fields
     a = 2 * model.beta * e / (1 + model.tau0 * e)
     sigma = fields["orientation"]
     np.testing.assert_allclose(fields["fluidity"], a, rtol=1e-14)
@@ -197,7 +210,7 @@ def test_fluidity_closed_forms(model):
 def test_divergence_edge_cases():
     with pytest.raises(ValueError, match=r"rate 1e-09: .*critical rate .* = 0$"):
         FluidityMaxwell(beta=1.0).steady_states("planar_extension", [1e-9])  # every rate
-    stress, _, _ = FluidityMaxwell(tau0=0.0).steady_states("planar_extension", [1e-3, 1e3])
+    stress = FluidityMaxwell(tau0=0.0).steady_states("planar_extension", [1e-3, 1e3]).stress
     np.testing.assert_allclose(stress[:, 0, 0], 1.0, rtol=1e-15)    # b = beta: no e_c
     np.testing.assert_allclose(stress[:, 1, 1], -1 / 3, rtol=1e-15)
 

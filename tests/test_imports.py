@@ -146,3 +146,17 @@ def test_no_module_level_import_circle_anywhere():
 def test_the_library_imports_no_plug_in_at_module_level(module):
     plug_ins = sorted({t for t, top in imports(module) if top and t.startswith(PLUG_INS)})
     assert (plug_ins != []) == (module in APPLICATIONS), plug_ins
+
+
+def test_protocols_never_look_inside_a_material():
+    """No protocol imports a material's insides (the state layout, the binding, the compiled
+    code, the solver kernels): periodic states, like steady states, are the material's
+    capability (``Material.periodic_state``, :mod:`rheoframe.periodic`)."""
+    inside = ("rheoframe.layout", "rheoframe.bind", "rheoframe.codegen", "rheoframe.unknowns",
+              "rheoframe.steady", "rheoframe.integrate", "rheoframe.solvers.rosenbrock")
+    protocols = [m for m in MODULES if m.startswith("rheoframe.protocols")]
+    assert "rheoframe.protocols.oscillatory" in protocols
+    for module in protocols:
+        assert not [t for t, _ in imports(module) if t in inside], module
+    assert not [t for t, _ in imports("rheoframe.protocols.oscillatory")
+                if t.startswith("rheoframe.solvers")]

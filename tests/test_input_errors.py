@@ -171,7 +171,7 @@ def test_a_rejected_intermediate_state_is_blamed_on_the_protocol_and_period():
 
 def test_solver_failures_name_protocol_parameters_and_period():
     with pytest.raises(rf.SolverError, match=r"^Oscillatory\(amplitude=1\.0, frequency=1\.0, "
-                                             r".* on TissueModel\(.*\), period 0 \(t = 0 to "
+                                             r".* on TissueModel\(.*\): period 0 \(t = 0 to "
                                              r"6\.28319\): .*max"):
         P.Oscillatory(amplitude=1.0, frequency=1.0).run(TissueModel(p0=3.7),
                                                         solver=rf.Rosenbrock(max_steps=5))

@@ -36,17 +36,20 @@ def test_event_locates_the_crossing_exactly():
 def test_steady_closed_form_equals_integration(kind):
     m = Maxwell(modulus=1.5, relaxation_time=2.0)
     rates = np.array([1e-3, 0.01, 0.1, 0.2])
-    exact, _, _ = m.steady_states(kind, rates)
-    integrated, _, info = m.steady_states(kind, rates, method="integrate")
-    assert info["method"] == "integration"
-    np.testing.assert_allclose(integrated, exact, rtol=1e-9, atol=1e-14)
+    exact = m.steady_states(kind, rates)
+    integrated = m.steady_states(kind, rates, method="integrate")
+    assert (exact.method, integrated.method) == ("closed form", "integration")
+    assert len(integrated.info["strain"]) == rates.size
+    np.testing.assert_allclose(integrated.stress, exact.stress, rtol=1e-9, atol=1e-14)
+    for name, values in exact.fields.items():
+        np.testing.assert_allclose(integrated.fields[name], values, rtol=1e-9, atol=1e-14)
 
 
 def test_planar_extension_formula_and_divergence():
     lam = 2.0
     m = Maxwell(relaxation_time=lam)
     e = np.array([0.01, 0.1, 0.2, 0.24])
-    stress, _, _ = m.steady_states("planar_extension", e)
+    stress = m.steady_states("planar_extension", e).stress
     np.testing.assert_allclose(stress[:, 0, 0], 2 * e * lam / (1 - 2 * e * lam), rtol=1e-12)
     np.testing.assert_allclose(stress[:, 1, 1], -2 * e * lam / (1 + 2 * e * lam), rtol=1e-12)
     with pytest.raises(ValueError, match="divergence"):

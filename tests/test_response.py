@@ -66,3 +66,16 @@ def test_plot(startup):
     with pytest.raises(KeyError):
         startup.plot("nonsense", ax=ax)
     plt.close(fig)
+
+
+def test_result_is_abstract():
+    """Result is a contract: it cannot be made, nor can a subclass that leaves out part of it."""
+    with pytest.raises(TypeError, match="abstract"):
+        rf.Result()
+
+    class ColumnsOnly(rf.Result):
+        def columns(self):
+            return {}
+
+    with pytest.raises(TypeError, match="_payload"):
+        ColumnsOnly()

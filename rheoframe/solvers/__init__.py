@@ -134,6 +134,10 @@ class Solver(ABC):
     implement :meth:`solve` and :meth:`describe`.
     """
 
+    #: The longest step (clock units), where the solver has that setting (a field of the
+    #: subclass); ``None``: it has not, and :meth:`bounded` must be overridden.
+    max_step: float | None = None
+
     @abstractmethod
     def solve(self, system, y0: np.ndarray, c: np.ndarray, s_out: np.ndarray,
               event: Event | Sequence[Event] | None = None, jumps=None) -> Solution:
@@ -179,7 +183,7 @@ class Solver(ABC):
         TypeError
             If the solver has no ``max_step`` setting and does not override this method.
         """
-        if not hasattr(self, "max_step"):
+        if self.max_step is None:
             raise TypeError(f"{type(self).__name__} cannot bound its step (no max_step "
                             f"setting): stretching flows need it; override Solver.bounded")
         if not max_step > 0:
