@@ -18,7 +18,7 @@ material's own unknowns are.
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -60,7 +60,7 @@ class PeriodicState:
     response: Response
     periodicity: float
     periods: int
-    window: slice = slice(None)
+    window: slice = field(default_factory=lambda: slice(None))
 
 
 def _located(exc: Exception, where: str) -> Exception:
