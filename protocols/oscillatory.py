@@ -26,6 +26,7 @@ from .base import Protocol, check_material
 __all__ = ["Oscillatory", "OscillatoryResult", "FrequencySweep", "AmplitudeSweep",
            "SweepResult"]
 
+
 def _analysis_class():
     from rheoframe.laos import OscillationAnalysis
 
