@@ -83,7 +83,7 @@ class SteadyState:
 
     stress: np.ndarray
     fields: dict[str, np.ndarray]
-    stress_error: np.ndarray | None = None
+    stress_error: np.ndarray = None  # type: ignore[assignment]  # zeros unless given
     method: str = "closed form"
     info: dict = field(default_factory=dict)
 

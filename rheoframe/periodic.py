@@ -18,7 +18,9 @@ material's own unknowns are.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -28,6 +30,9 @@ from .response import Response
 from .solvers import Rosenbrock, SolverError
 from .validation import Choice, Integer, Real
 
+if TYPE_CHECKING:
+    from .material import Material
+
 __all__ = ["PeriodicState", "periodic_state", "single_run", "METHODS", "SOLVER"]
 
 #: How the periodic state is sought (:func:`periodic_state`).
@@ -36,8 +41,9 @@ METHODS = ("shooting", "integrate")
 #: shooting's finite-difference Jacobian.
 SOLVER = Rosenbrock(rtol=1e-10)
 #: The checks of the settings of :func:`periodic_state` and :func:`single_run`.
-RULES = {"cycles": Integer(1), "points_per_cycle": Integer(2), "tol": Real(0.0, 1.0),
-         "method": Choice(METHODS), "max_cycles": Integer(1)}
+RULES: dict[str, Callable[[str, Any], Any]] = {
+    "cycles": Integer(1), "points_per_cycle": Integer(2), "tol": Real(0.0, 1.0),
+    "method": Choice(METHODS), "max_cycles": Integer(1)}
 
 
 @dataclass(frozen=True, eq=False)
@@ -108,8 +114,8 @@ def _last_state(response: Response) -> dict:
 class _Periods:
     """A restartable material under a periodic flow, advanced period by period."""
 
-    material: object
-    flow: object
+    material: Material
+    flow: Flow
     period: float
     options: dict
 

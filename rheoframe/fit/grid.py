@@ -18,17 +18,20 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .columns import AXES, result_columns
 
+if TYPE_CHECKING:
+    from rheoframe.protocols import Protocol
+
 __all__ = ["protocol_class", "fittable_class", "x_columns", "axis_columns", "is_relaxation",
            "ProtocolGrid", "X_COLUMNS", "MEASURED_AXES", "RELAXATIONS"]
 
 
-def _registry() -> dict[str, type]:
+def _registry() -> dict[str, type[Protocol]]:
     from rheoframe.protocols import registry
 
     return registry()
@@ -39,7 +42,7 @@ class _Declared(Mapping):
     access (so a protocol defined later is in it).
     """
 
-    def __init__(self, entry: Callable[[type], Any]) -> None:
+    def __init__(self, entry: Callable[[type[Protocol]], Any]) -> None:
         self._entry = entry
 
     def _table(self) -> dict[str, Any]:
@@ -73,7 +76,7 @@ RELAXATIONS: Mapping[str, tuple[str, ...]] = _Declared(
     lambda cls: cls.axes if cls.relaxation else ())
 
 
-def protocol_class(name: str) -> type:
+def protocol_class(name: str) -> type[Protocol]:
     """The protocol class called ``name``.
 
     Raises
@@ -88,7 +91,7 @@ def protocol_class(name: str) -> type:
     return known[name]
 
 
-def fittable_class(name: str) -> type:
+def fittable_class(name: str) -> type[Protocol]:
     """The protocol class called ``name``, if the fit can tabulate it against an x column
     (it declares ``axes``).
 
