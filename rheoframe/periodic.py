@@ -214,7 +214,7 @@ def periodic_state(material, flow: Flow, *, cycles: int = 3, points_per_cycle: i
         Largest accepted period-to-period change of the shear stress (relative,
         ``0 < tol < 1``).
     method : {"shooting", "integrate"}
-        Newton shooting (:meth:`_Periods.shoot`) then up to 12 more periods of plain
+        Newton shooting on the reflected half-period map, then up to 12 more periods of plain
         integration to polish it, or plain integration only, up to ``max_cycles`` periods.
     max_cycles : int
         Period limit of ``method="integrate"``.
