@@ -20,9 +20,6 @@ NOT_CORE = ("rheoframe.fit", "rheoframe.sweep")
 #: The applications: they may import anything; nothing imports them (the CLI names its
 #: sub-commands' modules as strings).
 APPS = "rheoframe.apps"
-#: Core modules that still import plug-ins at module level (issue 19, item 3: the protocols
-#: declare what the fit needs); nothing may join them.
-STILL_IMPORTING_PLUG_INS = {"rheoframe.fit.grid"}
 
 
 def _modules() -> dict[str, Path]:
@@ -152,7 +149,7 @@ def test_no_module_level_import_circle_anywhere():
                                             if not m.startswith((*PLUG_INS, APPS))))
 def test_the_core_imports_no_plug_in_at_module_level(module):
     plug_ins = sorted({t for t, top in imports(module) if top and t.startswith(PLUG_INS)})
-    assert (plug_ins != []) == (module in STILL_IMPORTING_PLUG_INS), plug_ins
+    assert plug_ins == []
 
 
 @pytest.mark.parametrize("module", sorted(m for m in MODULES if not m.startswith(APPS)))
@@ -166,3 +163,19 @@ def test_the_applications_are_where_they_belong():
             "rheoframe.apps.fit_cli", "rheoframe.apps.sweep_cli",
             "rheoframe.apps.cache_cli"} <= set(MODULES)
     assert ("rheoframe.models", True) in imports("rheoframe.apps.figures")
+
+
+def test_protocols_never_look_inside_a_material():
+    """No protocol imports a material's insides (the state layout, the binding, the compiled
+    code, the solver kernels): periodic states, like steady states, are the material's
+    capability (``Material.periodic_state``, :mod:`rheoframe.solving.periodic`)."""
+    inside = ("rheoframe.constitutive.layout", "rheoframe.solving.bind",
+              "rheoframe.constitutive.codegen", "rheoframe.constitutive.unknowns",
+              "rheoframe.solving.steady", "rheoframe.solving.integrate",
+              "rheoframe.solvers.rosenbrock")
+    protocols = [m for m in MODULES if m.startswith("rheoframe.protocols")]
+    assert "rheoframe.protocols.oscillatory" in protocols
+    for module in protocols:
+        assert not [t for t, _ in imports(module) if t in inside], module
+    assert not [t for t, _ in imports("rheoframe.protocols.oscillatory")
+                if t.startswith("rheoframe.solvers")]
