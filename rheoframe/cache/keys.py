@@ -48,7 +48,7 @@ __all__ = ["environment_digest", "fingerprint", "key", "keyed", "Bindings", "sou
 #: The modules that write the generated code: their source, and that of every rheoframe
 #: module they import, enters every key.
 GENERATOR = ("rheoframe.codegen", "rheoframe.derive", "rheoframe.solvers.rosenbrock",
-             "rheoframe.solvers.signatures")
+             "rheoframe.solvers.radau", "rheoframe.solvers.signatures")
 #: Never part of a source closure: the cache names and stores entries, and what they contain
 #: does not depend on it.
 _NOT_SOURCE = "rheoframe.cache"

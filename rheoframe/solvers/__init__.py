@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Solver", "Event", "Solution", "SolverError", "Rosenbrock", "Scipy", "Odeint",
+__all__ = ["Solver", "Event", "Solution", "SolverError", "Rosenbrock", "Radau", "Scipy", "Odeint",
            "DEFAULT", "STATISTICS", "check_solver"]
 
 #: Keys of ``Solution.stats`` (and ``Response.info["stats"]``), the same for every solver.
@@ -301,18 +301,8 @@ class Rosenbrock(Solver):
         return Y, stats, result[1]
 
     def solve(self, system, y0, c, s_out, event=None, jumps=None) -> Solution:
-        """Integrate in the compiled kernel (see :meth:`Solver.solve`), restarting at ``jumps``."""
-        events = _events(event)
-        s_out = np.ascontiguousarray(s_out, dtype=float)
-        native = len(events) == 1 and events[0].function is None and events[0].direction == 1
-        Y, counts, located = self._kernel(system, y0, c, s_out, events[0] if native else None,
-                                          jumps)
-        counts = counts.copy()
-        if native:
-            locations = (float(located),)
-        else:
-            locations, extra = _locate(self, system, c, s_out, Y, events, jumps)
-            counts += extra
+        """Integrate in the compiled kernel (see :meth:`Solver.solve`), landing on ``jumps``."""
+        Y, counts, locations = _compiled_solve(self, system, y0, c, s_out, event, jumps)
         steps, rejected, nf, nj = counts.tolist()
         return Solution(Y, _stats(steps=steps, rejected=rejected, rhs_evaluations=nf,
                                   jacobian_evaluations=nj, lu_decompositions=steps + rejected),
@@ -321,6 +311,80 @@ class Rosenbrock(Solver):
     def describe(self) -> dict:
         """Method, tolerances and scale floor as plain data."""
         return {"name": self.method, "rtol": self.rtol, "atol": self.atol,
+                "scale_floor": self.scale_floor}
+
+
+@dataclass(frozen=True)
+class Radau(Solver):
+    """Compiled Radau IIA of order 5 (RADAU5's design): for tight tolerances.
+
+    Simplified Newton on the transformed real and complex systems, with the Jacobian and
+    both LU factorisations kept across steps while Newton converges; Gustafsson's
+    predictive step control; collocation dense output (see :mod:`rheoframe.solvers.radau`).
+    Stiffly accurate with stage order 3: no order drop on stiff components beyond it.
+
+    Parameters
+    ----------
+    rtol : float
+        Relative tolerance of the embedded (order 3) error estimate.
+    atol : float or dict
+        Absolute tolerance, per variable label if a dict (default 0: none).
+    scale_floor : float
+        The error measure of :class:`Rosenbrock` (relative to each unknown's own scale).
+    max_steps : int
+        Step limit before a :class:`SolverError`.
+    first_step, max_step : float
+        Initial step (default: automatic) and largest step, in the integration clock.
+    """
+
+    rtol: float = 1e-7
+    atol: float | dict = 0.0
+    scale_floor: float = 1e-7
+    max_steps: int = 1_000_000
+    first_step: float | None = None
+    max_step: float = np.inf
+
+    def __post_init__(self) -> None:
+        from rheoframe.validation import Integer, Real
+
+        _check_tolerances(self.rtol, self.atol)
+        Real(0.0, 1.0, closed="both")("scale_floor", self.scale_floor)
+        Integer(1)("max_steps", self.max_steps)
+        Real(0.0, allow_inf=True)("max_step", self.max_step)
+        Real(0.0, optional=True)("first_step", self.first_step)
+
+    def _kernel(self, system, y0, c, s_out, event: Event | None = None, jumps=None):
+        """One run of the compiled kernel: ``(Y, stats array (5), located event or nan)``."""
+        from . import radau
+        from .rosenbrock import STATUS, Controller, Tolerances
+
+        Y = np.empty((s_out.size, y0.size))
+        stats = np.zeros(5, dtype=np.int64)
+        result = np.zeros(2)
+        tolerances = Tolerances(float(self.rtol), _atol_vector(self.atol, system._labels),
+                                float(self.scale_floor))
+        controller = Controller(float(self.first_step or 0.0), float(self.max_step),
+                                self.max_steps, 0.9, 0.2, 8.0, 0.25)
+        newton = radau.Newton(radau.newton_tolerance(float(self.rtol)))
+        status = system.radau(tuple(tolerances), tuple(controller), tuple(newton), y0, c,
+                              s_out, system.lower_bounds, _jump_vector(jumps),
+                              0 if event is None else 1 + event.terminal,
+                              0.0 if event is None else float(event.level), Y, stats, result)
+        if status != 0:
+            raise SolverError(f"Radau failed ({STATUS[status]}) at clock {result[0]:.6g} of "
+                              f"{s_out[-1]:.6g}")
+        return Y, stats, result[1]
+
+    def solve(self, system, y0, c, s_out, event=None, jumps=None) -> Solution:
+        """Integrate in the compiled kernel (see :meth:`Solver.solve`), landing on ``jumps``."""
+        Y, counts, locations = _compiled_solve(self, system, y0, c, s_out, event, jumps)
+        steps, rejected, nf, nj, nlu = counts.tolist()
+        return Solution(Y, _stats(steps=steps, rejected=rejected, rhs_evaluations=nf,
+                                  jacobian_evaluations=nj, lu_decompositions=nlu), locations)
+
+    def describe(self) -> dict:
+        """Method, tolerances and scale floor as plain data."""
+        return {"name": "RADAU5", "rtol": self.rtol, "atol": self.atol,
                 "scale_floor": self.scale_floor}
 
 
@@ -498,14 +562,31 @@ class Odeint(Solver):
         return {"name": "odeint", "rtol": self.rtol, "atol": self.atol}
 
 
-def _locate(solver: Rosenbrock, system, c, s_out, Y, events, jumps=None):
+def _compiled_solve(solver, system, y0, c, s_out, event, jumps):
+    """One kernel run of a compiled solver (``solver._kernel``) and its events:
+    ``(Y, counts, locations)``.  The upward shear-stress crossing is located inside the
+    kernel, any other event by :func:`_locate`, whose re-integrations add to ``counts``.
+    """
+    events = _events(event)
+    s_out = np.ascontiguousarray(s_out, dtype=float)
+    native = len(events) == 1 and events[0].function is None and events[0].direction == 1
+    Y, counts, located = solver._kernel(system, y0, c, s_out, events[0] if native else None,
+                                        jumps)
+    counts = counts.copy()
+    if native:
+        return Y, counts, (float(located),)
+    locations, extra = _locate(solver, system, c, s_out, Y, events, jumps, counts.size)
+    return Y, counts + extra, locations
+
+
+def _locate(solver, system, c, s_out, Y, events, jumps=None, n_counts=4):
     """First crossing of each event, bracketed between outputs and refined by Brent's method
     on re-integrations from the output before it; outputs past the earliest terminal event
-    become nan.  Returns the locations and the extra kernel work (4 counts).
+    become nan.  Returns the locations and the extra kernel work (``n_counts`` counts).
     """
     from scipy.optimize import brentq
 
-    extra = np.zeros(4, dtype=np.int64)
+    extra = np.zeros(n_counts, dtype=np.int64)
     locations = []
     for event in events:
         g = event.g(system, c)
