@@ -253,3 +253,32 @@ def test_bad_settings_name_the_parameter():
     with pytest.raises(SolverError, match="maximum number of steps"):
         MAXWELL.respond(rf.Flow.simple_shear(RATE), [0.0, 3.0],
                         solver=Radau(rtol=1e-10, max_steps=3))
+
+
+@pytest.mark.parametrize("rtol,smooth", [(1e-5, "RODAS5"), (1e-7, "RODAS5"),
+                                          (1e-10, "RADAU5")])
+def test_auto_runs_the_method_its_tolerance_and_problem_select(rtol, smooth):
+    """``Auto`` gives exactly the selected method's answer: Radau only at tight tolerances
+    and without kinks (oscillation: RODAS5)."""
+    auto = rf.solvers.Auto(rtol=rtol, atol=1e-14)
+    assert auto.describe() == {"name": "auto", "rtol": rtol, "atol": 1e-14, "smooth": smooth,
+                               "kinks": "RODAS5"}
+    assert auto.choose().describe()["name"] == smooth and auto.choose().rtol == rtol
+    times = np.linspace(0.0, 3.0, 31)
+    a = MAXWELL.respond(rf.Flow.simple_shear(RATE), times, solver=auto)
+    b = MAXWELL.respond(rf.Flow.simple_shear(RATE), times, solver=auto.choose())
+    np.testing.assert_array_equal(a.shear_stress, b.shear_stress)
+    assert a.info["stats"] == b.info["stats"]
+    flow, times = rf.Flow.oscillatory_shear(0.1, 1.0), np.linspace(0.0, 4.0, 9)
+    a = MAXWELL.respond(flow, times, solver=auto)
+    b = MAXWELL.respond(flow, times, solver=rf.Rosenbrock(rtol=rtol, atol=1e-14))
+    np.testing.assert_array_equal(a.shear_stress, b.shear_stress)
+
+
+def test_auto_bounds_its_step_and_checks_its_settings():
+    bounded = rf.solvers.Auto(rtol=1e-10).bounded(2.0)
+    assert bounded.max_step == 2.0 and bounded.choose().max_step == 2.0
+    with pytest.raises(ValueError, match="rtol"):
+        rf.solvers.Auto(rtol=2.0)
+    with pytest.raises(ValueError, match="atol"):
+        rf.solvers.Auto(atol={"perimeter": -1.0})

@@ -27,8 +27,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Solver", "Event", "Solution", "SolverError", "Rosenbrock", "Radau", "Scipy", "Odeint",
-           "DEFAULT", "STATISTICS", "check_solver"]
+__all__ = ["Solver", "Event", "Solution", "SolverError", "Rosenbrock", "Radau", "Auto", "Scipy",
+           "Odeint", "DEFAULT", "STATISTICS", "check_solver"]
 
 #: Keys of ``Solution.stats`` (and ``Response.info["stats"]``), the same for every solver.
 STATISTICS = ("steps", "rejected", "rhs_evaluations", "jacobian_evaluations",
@@ -195,6 +195,7 @@ def check_solver(solver) -> None:
     """``TypeError`` unless ``solver`` is ``None`` or a :class:`Solver`."""
     if solver is not None and not isinstance(solver, Solver):
         raise TypeError(f"solver must be a rheoframe Solver (rheoframe.Rosenbrock(), "
+                        f"rheoframe.solvers.Radau(), rheoframe.solvers.Auto(), "
                         f"rheoframe.Scipy(), rheoframe.Odeint()) or None, got {solver!r}")
 
 
@@ -386,6 +387,60 @@ class Radau(Solver):
         """Method, tolerances and scale floor as plain data."""
         return {"name": "RADAU5", "rtol": self.rtol, "atol": self.atol,
                 "scale_floor": self.scale_floor}
+
+
+#: :class:`Auto` takes :class:`Radau` for ``rtol`` below this on a problem without kinks.
+RADAU_BELOW = 1e-8
+
+
+@dataclass(frozen=True)
+class Auto(Solver):
+    """The compiled method measured fastest for the tolerance and the problem.
+
+    :class:`Radau` for ``rtol < RADAU_BELOW`` on a right-hand side without kinks (constant
+    rate: startups, flow curves), where RODAS5's order drops on the stiff perimeter
+    equation and Radau's does not; RODAS5 (:class:`Rosenbrock`) otherwise: at looser
+    tolerances, and on flows with kinks (oscillation), where the restarts at every kink
+    and Radau's third-order dense output make it the slower one.  Measured crossovers:
+    ``benchmarks/solver_crossovers.py``, ``docs/work_precision.md``.
+
+    Parameters
+    ----------
+    rtol : float
+        Relative tolerance.
+    atol : float or dict
+        Absolute tolerance, per variable label if a dict (default 0: none).
+    max_step : float
+        Largest step in the integration clock (set by :meth:`Solver.bounded`).
+    """
+
+    rtol: float = 1e-7
+    atol: float | dict = 0.0
+    max_step: float = np.inf
+
+    def __post_init__(self) -> None:
+        from rheoframe.validation import Real
+
+        _check_tolerances(self.rtol, self.atol)
+        Real(0.0, allow_inf=True)("max_step", self.max_step)
+
+    def choose(self, jumps=None) -> Solver:
+        """The solver for a problem whose right-hand side has kinks at ``jumps`` (clock
+        values; ``None`` or empty: none).
+        """
+        if self.rtol < RADAU_BELOW and _jump_vector(jumps).size == 0:
+            return Radau(rtol=self.rtol, atol=self.atol, max_step=self.max_step)
+        return Rosenbrock("RODAS5", rtol=self.rtol, atol=self.atol, max_step=self.max_step)
+
+    def solve(self, system, y0, c, s_out, event=None, jumps=None) -> Solution:
+        """Integrate with :meth:`choose`'s solver (see :meth:`Solver.solve`)."""
+        return self.choose(jumps).solve(system, y0, c, s_out, event, jumps)
+
+    def describe(self) -> dict:
+        """Tolerances and the method taken without and with kinks, as plain data."""
+        return {"name": "auto", "rtol": self.rtol, "atol": self.atol,
+                "smooth": self.choose().describe()["name"],
+                "kinks": self.choose([0.0]).describe()["name"]}
 
 
 class _Counted:
