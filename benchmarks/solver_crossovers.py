@@ -112,9 +112,9 @@ def table(name: str, data: dict) -> None:
                     interpolated(data, m, "rtol"), strict=True)
         print(f"| {m} | " + " | ".join("-" if t != t else f"{1e3 * t:.2f} ({n:.0f}) [{r:.0e}]"
                                        for t, n, r in cells) + " |")
-    best = [min(METHODS, key=lambda m, i=i: np.nan_to_num(interpolated(data, m, "times")[i],
-                                                          nan=np.inf))
-            for i in range(len(ERRORS))]
+    at = {m: interpolated(data, m, "times") for m in METHODS}
+    best = [min((at[m][i], m) for m in METHODS if at[m][i] == at[m][i])[1]
+            if any(at[m][i] == at[m][i] for m in METHODS) else "-" for i in range(len(ERRORS))]
     print("| fastest | " + " | ".join(best) + " |")
 
 

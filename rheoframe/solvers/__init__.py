@@ -1,4 +1,5 @@
-"""Integrators behind one interface: a compiled default and scipy references.
+"""Integrators behind one interface: compiled Rosenbrock and Radau IIA, the automatic
+choice between them (:class:`Auto`, the default, :data:`DEFAULT`) and scipy references.
 
 Every :class:`Solver` integrates a :class:`~rheoframe.codegen.CompiledSystem` from ``y0``
 and returns the states at the requested clock values (:class:`Solution`) with statistics
@@ -8,10 +9,10 @@ Tolerances are per component: ``atol`` is a float or a mapping from variable lab
 
 Events are general: an :class:`Event` is any function ``g(clock, y)`` of the state crossing
 a ``level``, upwards, downwards or either way, optionally terminal.  The scipy references
-locate them with ``solve_ivp``'s event machinery; the compiled Rosenbrock locates the upward
-shear-stress crossing inside its kernel and any other event by root finding on re-integrated
-sub-intervals between the outputs that bracket it (so a crossing and its return between two
-outputs go unseen: give outputs that resolve the event).
+locate them with ``solve_ivp``'s event machinery; the compiled Rosenbrock and Radau locate
+the upward shear-stress crossing inside their kernels and any other event by root finding
+on re-integrated sub-intervals between the outputs that bracket it (so a crossing and its
+return between two outputs go unseen: give outputs that resolve the event).
 
 The scipy integrators are reached only here: :meth:`Scipy.integrate` takes any right-hand
 side (creep's reduced system, the instantaneous-step limit), so nothing outside this layer
@@ -229,7 +230,8 @@ def _check_tolerances(rtol: float, atol) -> None:
 
 @dataclass(frozen=True)
 class Rosenbrock(Solver):
-    """Compiled Rosenbrock integrator (the default): RODAS5, RODAS4 or RODAS5P.
+    """Compiled Rosenbrock integrator: RODAS5 (what the default :class:`Auto` runs at its
+    default tolerance), RODAS4 or RODAS5P.
 
     Parameters
     ----------
@@ -674,4 +676,5 @@ def _locate(solver, system, c, s_out, Y, events, jumps=None, n_counts=4):
     return tuple(locations), extra
 
 
-DEFAULT = Rosenbrock()
+#: The solver of every integration not given one: RODAS5 at ``rtol = 1e-7`` (:class:`Auto`).
+DEFAULT = Auto()
