@@ -1,4 +1,5 @@
-"""Integrators behind one interface: a compiled default and scipy references.
+"""Integrators behind one interface: compiled Rosenbrock and Radau IIA, the automatic
+choice between them (:class:`Auto`, the default, :data:`DEFAULT`) and scipy references.
 
 Every :class:`Solver` integrates a :class:`~rheoframe.constitutive.codegen.CompiledSystem`
 from ``y0`` and returns the states at the requested clock values (:class:`Solution`) with statistics
@@ -8,10 +9,10 @@ Tolerances are per component: ``atol`` is a float or a mapping from variable lab
 
 Events are general: an :class:`Event` is any function ``g(clock, y)`` of the state crossing
 a ``level``, upwards, downwards or either way, optionally terminal.  The scipy references
-locate them with ``solve_ivp``'s event machinery; the compiled Rosenbrock locates the upward
-shear-stress crossing inside its kernel and any other event by root finding on re-integrated
-sub-intervals between the outputs that bracket it (so a crossing and its return between two
-outputs go unseen: give outputs that resolve the event).
+locate them with ``solve_ivp``'s event machinery; the compiled Rosenbrock and Radau locate
+the upward shear-stress crossing inside their kernels and any other event by root finding
+on re-integrated sub-intervals between the outputs that bracket it (so a crossing and its
+return between two outputs go unseen: give outputs that resolve the event).
 
 The scipy integrators are reached only here: :meth:`Scipy.integrate` takes any right-hand
 side (creep's reduced system, the instantaneous-step limit), so nothing outside this layer
@@ -27,8 +28,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Solver", "Event", "Solution", "SolverError", "Rosenbrock", "Scipy", "Odeint",
-           "DEFAULT", "STATISTICS", "check_solver"]
+__all__ = ["Solver", "Event", "Solution", "SolverError", "Rosenbrock", "Radau", "Auto", "Scipy",
+           "Odeint", "DEFAULT", "STATISTICS", "check_solver"]
 
 #: Keys of ``Solution.stats`` (and ``Response.info["stats"]``), the same for every solver.
 STATISTICS = ("steps", "rejected", "rhs_evaluations", "jacobian_evaluations",
@@ -199,6 +200,7 @@ def check_solver(solver) -> None:
     """``TypeError`` unless ``solver`` is ``None`` or a :class:`Solver`."""
     if solver is not None and not isinstance(solver, Solver):
         raise TypeError(f"solver must be a rheoframe Solver (rheoframe.Rosenbrock(), "
+                        f"rheoframe.solvers.Radau(), rheoframe.solvers.Auto(), "
                         f"rheoframe.Scipy(), rheoframe.Odeint()) or None, got {solver!r}")
 
 
@@ -232,7 +234,8 @@ def _check_tolerances(rtol: float, atol) -> None:
 
 @dataclass(frozen=True)
 class Rosenbrock(Solver):
-    """Compiled Rosenbrock integrator (the default): RODAS5, RODAS4 or RODAS5P.
+    """Compiled Rosenbrock integrator: RODAS5 (what the default :class:`Auto` runs at its
+    default tolerance), RODAS4 or RODAS5P.
 
     Parameters
     ----------
@@ -305,18 +308,8 @@ class Rosenbrock(Solver):
         return Y, stats, result[1]
 
     def solve(self, system, y0, c, s_out, event=None, jumps=None) -> Solution:
-        """Integrate in the compiled kernel (see :meth:`Solver.solve`), restarting at ``jumps``."""
-        events = _events(event)
-        s_out = np.ascontiguousarray(s_out, dtype=float)
-        native = len(events) == 1 and events[0].function is None and events[0].direction == 1
-        Y, counts, located = self._kernel(system, y0, c, s_out, events[0] if native else None,
-                                          jumps)
-        counts = counts.copy()
-        if native:
-            locations = (float(located),)
-        else:
-            locations, extra = _locate(self, system, c, s_out, Y, events, jumps)
-            counts += extra
+        """Integrate in the compiled kernel (see :meth:`Solver.solve`), landing on ``jumps``."""
+        Y, counts, locations = _compiled_solve(self, system, y0, c, s_out, event, jumps)
         steps, rejected, nf, nj = counts.tolist()
         return Solution(Y, _stats(steps=steps, rejected=rejected, rhs_evaluations=nf,
                                   jacobian_evaluations=nj, lu_decompositions=steps + rejected),
@@ -326,6 +319,134 @@ class Rosenbrock(Solver):
         """Method, tolerances and scale floor as plain data."""
         return {"name": self.method, "rtol": self.rtol, "atol": self.atol,
                 "scale_floor": self.scale_floor}
+
+
+@dataclass(frozen=True)
+class Radau(Solver):
+    """Compiled Radau IIA of order 5 (RADAU5's design): for tight tolerances.
+
+    Simplified Newton on the transformed real and complex systems, with the Jacobian and
+    both LU factorisations kept across steps while Newton converges; Gustafsson's
+    predictive step control; collocation dense output (see :mod:`rheoframe.solvers.radau`).
+    Stiffly accurate with stage order 3: no order drop on stiff components beyond it.
+
+    Parameters
+    ----------
+    rtol : float
+        Relative tolerance of the embedded (order 3) error estimate.
+    atol : float or dict
+        Absolute tolerance, per variable label if a dict (default 0: none).
+    scale_floor : float
+        The error measure of :class:`Rosenbrock` (relative to each unknown's own scale).
+    max_steps : int
+        Step limit before a :class:`SolverError`.
+    first_step, max_step : float
+        Initial step (default: automatic) and largest step, in the integration clock.
+    """
+
+    rtol: float = 1e-7
+    atol: float | dict = 0.0
+    scale_floor: float = 1e-7
+    max_steps: int = 1_000_000
+    first_step: float | None = None
+    max_step: float = np.inf
+
+    def __post_init__(self) -> None:
+        from rheoframe.validation import Integer, Real
+
+        _check_tolerances(self.rtol, self.atol)
+        Real(0.0, 1.0, closed="both")("scale_floor", self.scale_floor)
+        Integer(1)("max_steps", self.max_steps)
+        Real(0.0, allow_inf=True)("max_step", self.max_step)
+        Real(0.0, optional=True)("first_step", self.first_step)
+
+    def _kernel(self, system, y0, c, s_out, event: Event | None = None, jumps=None):
+        """One run of the compiled kernel: ``(Y, stats array (5), located event or nan)``."""
+        from rheoframe.solvers import radau
+        from rheoframe.solvers.rosenbrock import STATUS, Controller, Tolerances
+
+        Y = np.empty((s_out.size, y0.size))
+        stats = np.zeros(5, dtype=np.int64)
+        result = np.zeros(2)
+        tolerances = Tolerances(float(self.rtol), _atol_vector(self.atol, system._labels),
+                                float(self.scale_floor))
+        controller = Controller(float(self.first_step or 0.0), float(self.max_step),
+                                self.max_steps, 0.9, 0.2, 8.0, 0.25)
+        newton = radau.Newton(radau.newton_tolerance(float(self.rtol)))
+        status = system.radau(tuple(tolerances), tuple(controller), tuple(newton), y0, c,
+                              s_out, system.lower_bounds, _jump_vector(jumps),
+                              0 if event is None else 1 + event.terminal,
+                              0.0 if event is None else float(event.level), Y, stats, result)
+        if status != 0:
+            raise SolverError(f"Radau failed ({STATUS[status]}) at clock {result[0]:.6g} of "
+                              f"{s_out[-1]:.6g}")
+        return Y, stats, result[1]
+
+    def solve(self, system, y0, c, s_out, event=None, jumps=None) -> Solution:
+        """Integrate in the compiled kernel (see :meth:`Solver.solve`), landing on ``jumps``."""
+        Y, counts, locations = _compiled_solve(self, system, y0, c, s_out, event, jumps)
+        steps, rejected, nf, nj, nlu = counts.tolist()
+        return Solution(Y, _stats(steps=steps, rejected=rejected, rhs_evaluations=nf,
+                                  jacobian_evaluations=nj, lu_decompositions=nlu), locations)
+
+    def describe(self) -> dict:
+        """Method, tolerances and scale floor as plain data."""
+        return {"name": "RADAU5", "rtol": self.rtol, "atol": self.atol,
+                "scale_floor": self.scale_floor}
+
+
+#: :class:`Auto` takes :class:`Radau` for ``rtol`` below this on a problem without kinks.
+RADAU_BELOW = 1e-8
+
+
+@dataclass(frozen=True)
+class Auto(Solver):
+    """The compiled method measured fastest for the tolerance and the problem.
+
+    :class:`Radau` for ``rtol < RADAU_BELOW`` on a right-hand side without kinks (constant
+    rate: startups, flow curves), where RODAS5's order drops on the stiff perimeter
+    equation and Radau's does not; RODAS5 (:class:`Rosenbrock`) otherwise: at looser
+    tolerances, and on flows with kinks (oscillation), where the restarts at every kink
+    and Radau's third-order dense output make it the slower one.  Measured crossovers:
+    ``benchmarks/solver_crossovers.py``, ``docs/work_precision.md``.
+
+    Parameters
+    ----------
+    rtol : float
+        Relative tolerance.
+    atol : float or dict
+        Absolute tolerance, per variable label if a dict (default 0: none).
+    max_step : float
+        Largest step in the integration clock (set by :meth:`Solver.bounded`).
+    """
+
+    rtol: float = 1e-7
+    atol: float | dict = 0.0
+    max_step: float = np.inf
+
+    def __post_init__(self) -> None:
+        from rheoframe.validation import Real
+
+        _check_tolerances(self.rtol, self.atol)
+        Real(0.0, allow_inf=True)("max_step", self.max_step)
+
+    def choose(self, jumps=None) -> Solver:
+        """The solver for a problem whose right-hand side has kinks at ``jumps`` (clock
+        values; ``None`` or empty: none).
+        """
+        if self.rtol < RADAU_BELOW and _jump_vector(jumps).size == 0:
+            return Radau(rtol=self.rtol, atol=self.atol, max_step=self.max_step)
+        return Rosenbrock("RODAS5", rtol=self.rtol, atol=self.atol, max_step=self.max_step)
+
+    def solve(self, system, y0, c, s_out, event=None, jumps=None) -> Solution:
+        """Integrate with :meth:`choose`'s solver (see :meth:`Solver.solve`)."""
+        return self.choose(jumps).solve(system, y0, c, s_out, event, jumps)
+
+    def describe(self) -> dict:
+        """Tolerances and the method taken without and with kinks, as plain data."""
+        return {"name": "auto", "rtol": self.rtol, "atol": self.atol,
+                "smooth": self.choose().describe()["name"],
+                "kinks": self.choose([0.0]).describe()["name"]}
 
 
 class _Counted:
@@ -502,14 +623,31 @@ class Odeint(Solver):
         return {"name": "odeint", "rtol": self.rtol, "atol": self.atol}
 
 
-def _locate(solver: Rosenbrock, system, c, s_out, Y, events, jumps=None):
+def _compiled_solve(solver, system, y0, c, s_out, event, jumps):
+    """One kernel run of a compiled solver (``solver._kernel``) and its events:
+    ``(Y, counts, locations)``.  The upward shear-stress crossing is located inside the
+    kernel, any other event by :func:`_locate`, whose re-integrations add to ``counts``.
+    """
+    events = _events(event)
+    s_out = np.ascontiguousarray(s_out, dtype=float)
+    native = len(events) == 1 and events[0].function is None and events[0].direction == 1
+    Y, counts, located = solver._kernel(system, y0, c, s_out, events[0] if native else None,
+                                        jumps)
+    counts = counts.copy()
+    if native:
+        return Y, counts, (float(located),)
+    locations, extra = _locate(solver, system, c, s_out, Y, events, jumps, counts.size)
+    return Y, counts + extra, locations
+
+
+def _locate(solver, system, c, s_out, Y, events, jumps=None, n_counts=4):
     """First crossing of each event, bracketed between outputs and refined by Brent's method
     on re-integrations from the output before it; outputs past the earliest terminal event
-    become nan.  Returns the locations and the extra kernel work (4 counts).
+    become nan.  Returns the locations and the extra kernel work (``n_counts`` counts).
     """
     from scipy.optimize import brentq
 
-    extra = np.zeros(4, dtype=np.int64)
+    extra = np.zeros(n_counts, dtype=np.int64)
     locations = []
     for event in events:
         g = event.g(system, c)
@@ -542,4 +680,5 @@ def _locate(solver: Rosenbrock, system, c, s_out, Y, events, jumps=None):
     return tuple(locations), extra
 
 
-DEFAULT = Rosenbrock()
+#: The solver of every integration not given one: RODAS5 at ``rtol = 1e-7`` (:class:`Auto`).
+DEFAULT = Auto()
