@@ -76,6 +76,7 @@ nav:
   - Gallery: gallery.md
   - Benchmarks:
       - Work-precision: work_precision.md
+      - Choosing the method: solver_choice.md
       - Per-protocol timings: protocols_benchmark.md
       - Against peers: peers.md
   - API reference:

@@ -21,7 +21,7 @@ from rheoframe.constitutive.fields import Parameter, Scalar, SymmetricTensor
 from rheoframe.constitutive.model import ConstitutiveModel
 from rheoframe.flow import Flow, FlowHistory, ShearStress
 from rheoframe.material import Capabilities, Material, NotSupported, SteadyState
-from rheoframe.solvers import Event, Odeint, Rosenbrock, Scipy, Solver, SolverError
+from rheoframe.solvers import Auto, Event, Odeint, Radau, Rosenbrock, Scipy, Solver, SolverError
 from rheoframe.solving.events import Crossing
 
 #: Subpackages loaded on first attribute access.
@@ -30,9 +30,8 @@ _LAZY = ("models", "protocols", "fit", "sweep")
 __all__ = ["models", "protocols", "fit", "sweep", "Flow", "FlowHistory", "ShearStress", "Material",
            "Capabilities", "NotSupported", "SteadyState", "ConstitutiveModel", "Result",
            "Response", "FlowCurveResponse", "ResultFileError", "load", "Scalar",
-           "SymmetricTensor", "Parameter", "Crossing", "Event", "Solver", "Rosenbrock", "Scipy",
-           "Odeint",
-           "SolverError"]
+           "SymmetricTensor", "Parameter", "Crossing", "Event", "Solver", "Auto", "Rosenbrock",
+           "Radau", "Scipy", "Odeint", "SolverError"]
 
 
 def __getattr__(name: str):

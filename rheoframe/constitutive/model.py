@@ -161,9 +161,10 @@ class ConstitutiveModel(Material):
             Increasing output times, ``times[0] >= 0`` (a creep: ``times[0] = 0``).
         solver : Solver, optional
             Integrator and tolerances; default ``rheoframe.solvers.DEFAULT``
-            (:class:`~rheoframe.solvers.Rosenbrock`, RODAS5).  A creep is integrated by
-            scipy: a :class:`~rheoframe.solvers.Scipy` solver sets its method and ``rtol``,
-            any other solver its ``rtol`` (:func:`rheoframe.solving.creep.respond_to_stress`).
+            (:class:`~rheoframe.solvers.Auto`: RODAS5 at its default tolerance).  A creep is
+            integrated by scipy: a :class:`~rheoframe.solvers.Scipy` solver sets its method
+            and ``rtol``, any other solver its ``rtol``
+            (:func:`rheoframe.solving.creep.respond_to_stress`).
         initial : dict, optional
             Initial state by field name (default: :meth:`rest_state`); validated by
             :meth:`check_initial`.  Not for a creep (it starts from rest).
