@@ -16,10 +16,15 @@ Every solver integrates the *same* derived system of :class:`~rheoframe.models.T
 at constant rate; time as clock and state for oscillation), from the same initial state, to
 the same output grid:
 
-* **rheoframe**: the compiled RODAS5 (the default) and RODAS4 kernels, the whole loop in
-  numba; the analytic Jacobian.
-* **scipy** ``solve_ivp`` Radau, BDF and LSODA: Python callbacks to the same compiled
-  right-hand side and analytic Jacobian (:class:`rheoframe.Scipy`).
+* **rheoframe, public API**: the default solver ``rf.Auto(rtol, atol)`` through the call a
+  user makes (``Startup(...).run(model, solver=...)``, ``model.respond(flow, times,
+  solver=...)``): protocol, validation, binding, kernel and result together.
+* **rheoframe, kernel only**: ``rf.Auto`` (RODAS5, or Radau IIA below ``rtol = 1e-8``
+  without kinks), and the compiled RODAS5, RODAS5P and Radau IIA kernels on their own
+  (``Solver.solve`` on the bound system), the whole loop in numba; the analytic Jacobian.
+* **scipy** ``solve_ivp`` Radau: Python callbacks to the same compiled right-hand side and
+  analytic Jacobian (:class:`rheoframe.Scipy`); two to three orders of magnitude behind
+  (scipy's BDF and LSODA were as slow in earlier runs and are left out to save time).
 * **numbalsoda** (compiled LSODA, C++ port of the Fortran code): a numba ``cfunc`` calling
   the same compiled right-hand side; LSODA forms its Jacobian by finite differences (the
   library has no Jacobian argument).
@@ -33,13 +38,14 @@ strain 0..10, 2001 outputs); large-amplitude oscillation (``gamma0 = 1``, ``w = 
 ``p0 = 3.7``, five periods from rest, 501 outputs); a flow curve by integration (``p0 = 3.7``,
 7 rates ``1e-3 .. 1``, each integrated to strain 100 and the final stress kept).
 
-Error (against ``solve_ivp`` Radau at ``rtol = 1e-12``, ``atol = 1e-20``): startup, the
+Error (against ``solve_ivp`` Radau at ``rtol = 1e-13``, ``atol = 1e-20``): startup, the
 largest pointwise relative shear-stress error where ``|S_ref| > 1e-8``; oscillation, the
 largest error relative to the stress amplitude ``max |S_ref|``; flow curve, the largest
 relative error of the steady stresses.  Work: the median wall time of one solve (kernel plus
 the stress evaluation; for the flow curve, all its rates), every call timed on its own so
 that a call the scheduler preempts counts as one outlier, not as a slower batch.  Each
-solver sweeps ``rtol = 1e-4 .. 1e-10`` at ``atol = 1e-14``.
+solver sweeps ``rtol = 1e-4 .. 1e-12`` at ``atol = 1e-14``; the reference is scipy Radau at
+``rtol = 1e-13``.
 
 Fair timing on a shared machine: every repetition runs every configuration of a case back
 to back (a fast one a few times, ~20 ms' worth), in a fresh seeded random order, and the
@@ -78,15 +84,16 @@ except ImportError:                 # benchmark-only; the report says it was not
 ROOT = Path(__file__).resolve().parents[1]
 ATOL = 1e-14
 STRESS_FLOOR = 1e-8
-REFERENCE = rf.Scipy("Radau", rtol=1e-12, atol=1e-20)
-DEFAULT_RTOL = rf.Rosenbrock().rtol
-FAMILIES = ("RODAS5", "RODAS4", "numbalsoda", "Radau", "BDF", "LSODA")
-STYLE = {"RODAS5": ("#d62728", "o"), "RODAS4": ("#ff7f0e", "s"),
-         "numbalsoda": ("#1f77b4", "D"), "Radau": ("#2ca02c", "^"),
-         "BDF": ("#9467bd", "v"), "LSODA": ("#8c564b", "P")}
-LABEL = {"RODAS5": "rheoframe RODAS5", "RODAS4": "rheoframe RODAS4",
-         "numbalsoda": "numbalsoda LSODA", "Radau": "scipy Radau",
-         "BDF": "scipy BDF", "LSODA": "scipy LSODA"}
+REFERENCE = rf.Scipy("Radau", rtol=1e-13, atol=1e-20)
+DEFAULT_RTOL = rf.solvers.DEFAULT.rtol
+#: The default solver through the public API first (the row the others are compared with).
+FAMILIES = ("API", "Auto", "RODAS5", "RODAS5P", "RADAU5", "numbalsoda", "Radau")
+STYLE = {"API": ("#000000", "*"), "Auto": ("#d62728", "o"), "RODAS5": ("#ff7f0e", "s"),
+         "RODAS5P": ("#e377c2", "x"), "RADAU5": ("#17becf", "v"),
+         "numbalsoda": ("#1f77b4", "D"), "Radau": ("#2ca02c", "^")}
+LABEL = {"API": "public API (Auto)", "Auto": "Auto kernel", "RODAS5": "RODAS5 kernel",
+         "RODAS5P": "RODAS5P kernel", "RADAU5": "Radau IIA kernel",
+         "numbalsoda": "numbalsoda LSODA", "Radau": "scipy Radau"}
 
 
 @dataclass
@@ -107,6 +114,7 @@ class Case:
     name: str
     problems: list
     measure: str                    # "pointwise", "amplitude" or "final"
+    public: object = None           # solver -> shear stress per problem, by the public API
     reference: list = field(default_factory=list)
 
 
@@ -124,18 +132,24 @@ def cases(quick: bool) -> list[Case]:
     out = []
     for rate, p0 in ((1e-3, 3.6), (1e-6, 4.0)):
         times = np.linspace(0.0, 10.0 / rate, n)
+        model, startup = rf.models.TissueModel(p0=p0), rf.protocols.Startup(rate, 10.0, n=n)
         out.append(Case(f"startup gd = {rate:g}, p0 = {p0:g}",
-                        [problem(rf.models.TissueModel(p0=p0),
-                                 rf.Flow.simple_shear(rate), times)], "pointwise"))
-    periods = 2 if quick else 5
+                        [problem(model, rf.Flow.simple_shear(rate), times)], "pointwise",
+                        lambda s, m=model, p=startup: [p.run(m, solver=s).shear_stress]))
+    periods = 20 if not quick else 2
     times = np.linspace(0.0, periods * 2 * np.pi, 100 * periods + 1)
-    out.append(Case("oscillation g0 = 1, w = 1, p0 = 3.7",
-                    [problem(rf.models.TissueModel(p0=3.7),
-                             rf.Flow.oscillatory_shear(1.0, 1.0), times)], "amplitude"))
+    model, flow = rf.models.TissueModel(p0=3.7), rf.Flow.oscillatory_shear(1.0, 1.0)
+    out.append(Case(f"oscillation g0 = 1, w = 1, p0 = 3.7, {periods} cycles from rest",
+                    [problem(model, flow, times)], "amplitude",
+                    lambda s, m=model, f=flow: [m.respond(f, times, solver=s).shear_stress]))
     rates = np.logspace(-3, 0, 3 if quick else 7)
+    model = rf.models.TissueModel(p0=3.7)
     out.append(Case(f"flow curve p0 = 3.7, {rates.size} rates",
-                    [problem(rf.models.TissueModel(p0=3.7), rf.Flow.simple_shear(r),
-                             np.array([0.0, 100.0 / r])) for r in rates], "final"))
+                    [problem(model, rf.Flow.simple_shear(r),
+                             np.array([0.0, 100.0 / r])) for r in rates], "final",
+                    lambda s, m=model: [m.respond(rf.Flow.simple_shear(r),
+                                                  np.array([0.0, 100.0 / r]),
+                                                  solver=s).shear_stress for r in rates]))
     return out
 
 
@@ -160,13 +174,23 @@ def lsoda_function(system, m: int, nc: int):
 class Solve:
     """One solver configuration: ``solve(problem) -> shear stress`` at the outputs."""
 
-    def __init__(self, family: str, rtol: float, pointers: dict):
-        self.family, self.rtol, self.pointers = family, rtol, pointers
+    def __init__(self, family: str, rtol: float, pointers: dict, case: Case):
+        self.family, self.rtol, self.pointers, self.case = family, rtol, pointers, case
         self.stats: list | None = []     # the solver's counts per problem, until timing
-        if family in ("RODAS5", "RODAS4"):
+        if family in ("API", "Auto"):
+            self.solver = rf.Auto(rtol=rtol, atol=ATOL)
+        elif family in ("RODAS5", "RODAS5P"):
             self.solver = rf.Rosenbrock(method=family, rtol=rtol, atol=ATOL)
+        elif family == "RADAU5":
+            self.solver = rf.Radau(rtol=rtol, atol=ATOL)
         elif family != "numbalsoda":
             self.solver = rf.Scipy(family, rtol=rtol, atol=ATOL)
+
+    def all(self) -> list:
+        """The shear stress of every problem of the case (the public API: one call each)."""
+        if self.family == "API":
+            return self.case.public(self.solver)
+        return [self(p) for p in self.case.problems]
 
     def __call__(self, prob: Problem) -> np.ndarray:
         if self.family == "numbalsoda":
@@ -228,12 +252,14 @@ def run_case(case: Case, rtols, repeats: int, batch_s: float, seed: int) -> list
                 pointers[p.system.key] = lsoda_function(p.system, p.system.size,
                                                         p.c.size).address
     families = [f for f in FAMILIES if f != "numbalsoda" or numbalsoda is not None]
-    configs = [(f, r) for f in families for r in rtols] + [("RODAS5", DEFAULT_RTOL)]
+    configs = [(f, r) for f in families for r in rtols] + [("API", DEFAULT_RTOL)]
     results, calls = [], []
     for family, rtol in dict.fromkeys(configs):
-        res, solve = Result(family, rtol), Solve(family, rtol, pointers)
+        if family == "Radau" and rtol < 1e-10:     # scipy: seconds per call, no new insight
+            continue
+        res, solve = Result(family, rtol), Solve(family, rtol, pointers, case)
         try:
-            res.error = error(case, [solve(p) for p in case.problems])   # warm-up, error
+            res.error = error(case, solve.all())                         # warm-up, error
             totals = {}
             for st in solve.stats:
                 for key, value in st.items():
@@ -241,8 +267,7 @@ def run_case(case: Case, rtols, repeats: int, batch_s: float, seed: int) -> list
                         totals[key] = totals.get(key, 0) + value
             res.stats, solve.stats = totals, None          # counts of one call
             start = time.perf_counter()
-            for p in case.problems:
-                solve(p)
+            solve.all()
             once = time.perf_counter() - start
             res.calls = int(np.clip(round(batch_s / max(once, 1e-9)), 1, 200))
             calls.append((res, solve))
@@ -255,8 +280,7 @@ def run_case(case: Case, rtols, repeats: int, batch_s: float, seed: int) -> list
             res, solve = calls[k]
             for _ in range(res.calls):
                 start = time.perf_counter()
-                for p in case.problems:
-                    solve(p)
+                solve.all()
                 res.times_ms.append(1e3 * (time.perf_counter() - start))
     return results
 
@@ -265,11 +289,7 @@ def at_error(results: list[Result], family: str, target: float) -> float:
     """``family``'s time at error ``target``, interpolated log-log on its curve (nan
     outside the range it reached)."""
     pts = sorted((r.error, r.median_ms) for r in results
-                 if r.family == family and np.isfinite(r.median_ms) and 0 < r.error < np.inf
-                 and r.rtol != DEFAULT_RTOL)
-    if family == "RODAS5":
-        pts = sorted(pts + [(r.error, r.median_ms) for r in results
-                            if r.family == family and r.rtol == DEFAULT_RTOL])
+                 if r.family == family and np.isfinite(r.median_ms) and 0 < r.error < np.inf)
     for (e0, t0), (e1, t1) in zip(pts, pts[1:], strict=False):
         if e0 <= target <= e1 and e1 > e0:
             w = (np.log(target) - np.log(e0)) / (np.log(e1) - np.log(e0))
@@ -279,47 +299,25 @@ def at_error(results: list[Result], family: str, target: float) -> float:
     return np.nan
 
 
-COMMON_ERRORS = (1e-5, 1e-7, 1e-9)
+COMMON_ERRORS = (1e-5, 1e-7, 1e-9, 1e-11)
 READING = """## Reading the results
 
-* **scipy.** Against scipy's `solve_ivp` (Radau, BDF, LSODA: Python callbacks to the same
-  compiled functions) the compiled kernel is two to three orders of magnitude faster at
-  equal error.  Calls longer than a few milliseconds are preempted on this shared machine,
-  which inflates the scipy times most; `docs/work_precision.md` has the comparison against
-  Radau measured on a quieter machine.
-* **Compiled LSODA (numbalsoda)** is the peer to beat.  At the default tolerance rheoframe
-  is at parity or slightly ahead on the startups and ahead on the flow curve by
-  integration (numbalsoda does not reach RODAS5's accuracy there at any `rtol` swept);
-  numbalsoda is ahead on the oscillation, and on the startups at tolerances tighter than
-  the default.  At loose tolerances (errors near 1e-5) RODAS5 is ahead on the startups.
-* **Why tight tolerances.** On the startups both Rosenbrock methods converge at fixed
-  steps at an order well below their classical one (table above): the perimeter relaxes
-  on `tau_p`, thousands of times faster than the strain clock, and a Rosenbrock method's
-  order drops to its stage order on such stiff components (the Prothero-Robinson effect),
-  so its step count grows much faster than a fifth-order method's as `rtol` tightens.
-  LSODA's BDF formulas have no such order reduction.
+* **scipy.** Against scipy's `solve_ivp` Radau (Python callbacks to the same compiled
+  functions) the compiled kernels are two to three orders of magnitude faster at equal
+  error.
+* **Compiled LSODA (numbalsoda)** is the peer to beat: the table above says where the
+  default solver is ahead of it and where not, through the public API and kernel to kernel.
+* **Why tight tolerances are hard for a Rosenbrock method.** On the startups RODAS5
+  converges at fixed steps at an order well below its classical one (table above): the
+  perimeter relaxes on `tau_p`, thousands of times faster than the strain clock, and a
+  Rosenbrock method's order drops to its stage order on such stiff components (the
+  Prothero-Robinson effect).  Radau IIA (stage order 3, stiffly accurate) does not lose its
+  order there, which is why `rf.Auto` takes it below `rtol = 1e-8` on flows without kinks
+  ([solver_choice.md](solver_choice.md)).
 * **Why the oscillation.** Told where `|gd(t)|` has kinks, RODAS5 converges at fifth
   order there and its error follows `rtol`; it is behind on cost per step: every
   Rosenbrock step needs a fresh Jacobian, an LU and eight right-hand sides, while LSODA
   reuses its (finite-difference) Jacobian and LU over many steps.
-
-What would make the compiled solver faster (for the owner of
-`rheoframe/solvers/rosenbrock.py`; not changed here):
-
-1. Rodas5P (Steinebach, BIT Numer. Math. 63, 27 (2023)): RODAS5-type coefficients built
-   to avoid the Prothero-Robinson order reduction, with a better dense output; only the
-   tableau changes, not the kernel.  This targets the tight-tolerance startups.  Since
-   added as `rf.Rosenbrock(method="RODAS5P")` (not the default, not yet in these tables):
-   `benchmarks/rosenbrock_methods.py` measured it 1.3-1.6x faster than RODAS5 at errors
-   1e-7 .. 1e-9 on the startup at gd = 1e-3, at par at 1e-5, and 0.75-0.8x (slower) on
-   the startup at gd = 1e-6, p0 = 4.
-2. Fewer Jacobians and LUs: a Rosenbrock-W method (which tolerates a Jacobian kept over
-   several steps) or reuse of the LU while the step size changes little.  This targets
-   the oscillation, where the steps are many and smooth.
-3. The user-facing call: `Startup(...).run(model)` costs about 0.1 ms more than the kernel
-   solve it wraps (the protocol, result and validation layers), comparable to the solve
-   itself at the default tolerance; numbalsoda's numbers here are kernel only, like
-   rheoframe's.
 """
 
 
@@ -360,7 +358,8 @@ def fixed_step_orders(steps=(50, 100, 200, 400)) -> list[str]:
 
 
 def default_of(results: list[Result]) -> Result:
-    return next(r for r in results if r.family == "RODAS5" and r.rtol == DEFAULT_RTOL)
+    """The default solver at its default tolerance, through the public API."""
+    return next(r for r in results if r.family == "API" and r.rtol == DEFAULT_RTOL)
 
 
 XLABEL = {"pointwise": r"error: max $|\Delta\Sigma| / |\Sigma_{ref}|$",
@@ -378,7 +377,7 @@ def plot(all_results: dict, case_measure: dict, path: Path) -> None:
         for family in FAMILIES:
             pts = sorted((r.error, r.median_ms) for r in results
                          if r.family == family and np.isfinite(r.median_ms)
-                         and 0 < r.error < np.inf and r.rtol != DEFAULT_RTOL)
+                         and 0 < r.error < np.inf)
             if pts:
                 colour, marker = STYLE[family]
                 ax.plot(*zip(*pts, strict=True), marker=marker, color=colour, ms=3.5, lw=1.0,
@@ -424,9 +423,9 @@ def report(all_results: dict, settings: str, elapsed: float, out: Path,
              "![work-precision against peers](peers.png)", "",
              "## At rheoframe's default tolerance", "",
              "Time of each peer interpolated on its work-precision curve at the error of the "
-             "default `rf.Rosenbrock()` (RODAS5, `rtol = 1e-7`); ratio = peer time / "
-             "rheoframe time (> 1: rheoframe faster).  `—`: the peer's sweep does not "
-             "bracket that error.", "",
+             f"default solver through the public API (`rf.Auto()`, `rtol = {DEFAULT_RTOL:g}`);"
+             " ratio = peer time / rheoframe time (> 1: rheoframe faster).  `—`: the "
+             "peer's sweep does not bracket that error.", "",
              "| case | rheoframe ms | error | " + " | ".join(
                  f"{LABEL[f]} ms (ratio)" for f in FAMILIES[1:]) + " |",
              "|---|---|---|" + "---|" * (len(FAMILIES) - 1)]
@@ -438,17 +437,22 @@ def report(all_results: dict, settings: str, elapsed: float, out: Path,
             cells.append("—" if not np.isfinite(t) else f"{t:.3g} ({t / d.median_ms:.2g}x)")
         lines.append(f"| {name} | {d.median_ms:.3g} | {d.error:.2e} | " + " | ".join(cells)
                      + " |")
-    lines += ["", "## RODAS5 against compiled LSODA across tolerances", "",
-              "numbalsoda's time / rheoframe RODAS5's time, both interpolated on their "
-              "work-precision curves at the same error (< 1: numbalsoda faster).", "",
-              "| case | " + " | ".join(f"error {e:.0e}" for e in COMMON_ERRORS) + " |",
-              "|---|" + "---|" * len(COMMON_ERRORS)]
+    lines += ["", "## The default solver against compiled LSODA across tolerances", "",
+              "numbalsoda's time / rheoframe's time, both interpolated on their "
+              "work-precision curves at the same error (> 1: rheoframe faster; the "
+              "issue's target is 1.5).  *public API*: `rf.Auto(rtol)` through "
+              "`Startup(...).run(model, solver=...)` / `model.respond(...)`; *kernel*: "
+              "`rf.Auto(rtol).solve(...)` on the bound system, as numbalsoda is timed.  "
+              "`—`: a sweep does not bracket that error.", "",
+              "| case | timing | " + " | ".join(f"error {e:.0e}" for e in COMMON_ERRORS)
+              + " |", "|---|---|" + "---|" * len(COMMON_ERRORS)]
     for name, results in all_results.items():
-        cells = []
-        for e in COMMON_ERRORS:
-            ours, theirs = at_error(results, "RODAS5", e), at_error(results, "numbalsoda", e)
-            cells.append(f"{theirs / ours:.2g}" if np.isfinite(ours * theirs) else "—")
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        for family, what in (("API", "public API"), ("Auto", "kernel")):
+            cells = []
+            for e in COMMON_ERRORS:
+                ours, theirs = at_error(results, family, e), at_error(results, "numbalsoda", e)
+                cells.append(f"{theirs / ours:.2g}" if np.isfinite(ours * theirs) else "—")
+            lines.append(f"| {name} | {what} | " + " | ".join(cells) + " |")
     lines += ["", "## Fixed-step convergence of the Rosenbrock methods", "",
               "Shear-stress error at 50, 100, 200, 400 equal steps and the observed order "
               "(RODAS5 is fifth order, RODAS4 fourth, on smooth non-stiff problems); see "
@@ -461,7 +465,7 @@ def report(all_results: dict, settings: str, elapsed: float, out: Path,
                   "steps (rejected) | rhs / Jacobian evaluations | failure |",
                   "|---|---|---|---|---|---|---|---|"]
         for r in results:
-            tag = " (default)" if r.family == "RODAS5" and r.rtol == DEFAULT_RTOL else ""
+            tag = " (default)" if r.family == "API" and r.rtol == DEFAULT_RTOL else ""
             lines.append(f"| {LABEL[r.family]}{tag} | {r.rtol:.0e} | {r.error:.2e} | "
                          f"{r.median_ms:.4g} | {len(r.times_ms)} | {counts(r.stats)} | "
                          f"{r.failure or ''} |")
@@ -483,7 +487,7 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     out = args.out or (Path(tempfile.mkdtemp()) if args.quick else ROOT / "docs")
     out.mkdir(parents=True, exist_ok=True)
-    rtols = (1e-5, 1e-8) if args.quick else tuple(10.0 ** -k for k in range(4, 11))
+    rtols = (1e-5, 1e-8) if args.quick else tuple(10.0 ** -k for k in range(4, 13))
     repeats = args.repeats or (2 if args.quick else 7)
     batch_s = 0.002 if args.quick else 0.02
     start = time.perf_counter()

@@ -23,8 +23,11 @@ STARTUP = {"name": "Startup", "rate": 0.5, "strain": 1.0, "n": 5}
 
 @pytest.fixture
 def fresh_registry(monkeypatch):
-    """The registry as it is now, restored after the test (registrations stay local)."""
-    monkeypatch.setattr(registry, "_REGISTRY", dict(registry.material_registry()))
+    """The built-in registrations only (not what earlier code in this process registered,
+    e.g. a tutorial's material), restored after the test (registrations stay local)."""
+    monkeypatch.setattr(registry, "_REGISTRY", {
+        name: cls for name, cls in registry.material_registry().items()
+        if cls.__module__.startswith("rheoframe.")})
 
 
 class Newtonian(Material):

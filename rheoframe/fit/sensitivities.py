@@ -29,7 +29,7 @@ import dataclasses
 import numpy as np
 
 from rheoframe.flow import Flow
-from rheoframe.material import Material, NotSupported
+from rheoframe.material import Material, NotSupported, SteadyState
 from rheoframe.solvers import Solution, Solver
 from rheoframe.solving.bind import bind
 from rheoframe.solving.sensitivity import parameter_jacobian, sensitivity_system
@@ -145,7 +145,7 @@ class _SteadyReplay(Material):
         return self.model.parameters
 
     def steady_states(self, kind, rates, **options):
-        return self.stress, self.fields, {"method": "replay"}
+        return SteadyState(self.stress, self.fields, method="replay")
 
     def __repr__(self) -> str:
         return repr(self.model)
@@ -238,7 +238,8 @@ def _flow_curve(problem, theta, dataset, grid, model, wrt, plans, model_at, shif
     from rheoframe.solving.steady import steady_fields
 
     kind, rates = grid.protocol.kind, np.asarray(grid.protocol.rates, dtype=float)
-    stress, fields, _ = model.steady_states(kind, rates, **grid.protocol.options)
+    steady = model.steady_states(kind, rates, **grid.protocol.options)
+    stress, fields = steady.stress, steady.fields
     params = model.parameters
     states = []
     for i, rate in enumerate(rates):
