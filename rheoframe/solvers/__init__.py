@@ -232,6 +232,17 @@ def _check_tolerances(rtol: float, atol) -> None:
         real("atol", atol, 0.0, closed="lower")
 
 
+def _check_compiled(solver) -> None:
+    """The settings the compiled solvers share (:class:`Rosenbrock`, :class:`Radau`)."""
+    from rheoframe.validation import Integer, Real
+
+    _check_tolerances(solver.rtol, solver.atol)
+    Real(0.0, 1.0, closed="both")("scale_floor", solver.scale_floor)
+    Integer(1)("max_steps", solver.max_steps)
+    Real(0.0, allow_inf=True)("max_step", solver.max_step)
+    Real(0.0, optional=True)("first_step", solver.first_step)
+
+
 @dataclass(frozen=True)
 class Rosenbrock(Solver):
     """Compiled Rosenbrock integrator: RODAS5 (what the default :class:`Auto` runs at its
@@ -270,17 +281,10 @@ class Rosenbrock(Solver):
     max_step: float = np.inf
 
     def __post_init__(self) -> None:
-        from rheoframe.validation import Integer, Real
-
         if self.method not in ROSENBROCK_METHODS:
             raise ValueError(f"method must be one of {ROSENBROCK_METHODS}, got "
                              f"{self.method!r}")
-
-        _check_tolerances(self.rtol, self.atol)
-        Real(0.0, 1.0, closed="both")("scale_floor", self.scale_floor)
-        Integer(1)("max_steps", self.max_steps)
-        Real(0.0, allow_inf=True)("max_step", self.max_step)
-        Real(0.0, optional=True)("first_step", self.first_step)
+        _check_compiled(self)
 
     def _kernel(self, system, y0, c, s_out, event: Event | None = None, jumps=None):
         """One run of the compiled kernel: ``(Y, stats array, located event or nan)``;
@@ -352,13 +356,7 @@ class Radau(Solver):
     max_step: float = np.inf
 
     def __post_init__(self) -> None:
-        from rheoframe.validation import Integer, Real
-
-        _check_tolerances(self.rtol, self.atol)
-        Real(0.0, 1.0, closed="both")("scale_floor", self.scale_floor)
-        Integer(1)("max_steps", self.max_steps)
-        Real(0.0, allow_inf=True)("max_step", self.max_step)
-        Real(0.0, optional=True)("first_step", self.first_step)
+        _check_compiled(self)
 
     def _kernel(self, system, y0, c, s_out, event: Event | None = None, jumps=None):
         """One run of the compiled kernel: ``(Y, stats array (5), located event or nan)``."""
