@@ -23,6 +23,7 @@ import math
 from abc import ABC, abstractmethod
 from collections.abc import Iterator
 from contextlib import contextmanager
+from functools import cached_property
 from typing import Any, ClassVar
 
 import numpy as np
@@ -167,6 +168,10 @@ class Protocol(ABC):
 
     def to_dict(self) -> dict[str, Any]:
         """The protocol as plain data: ``{"name": <class name>, <setting>: <value>, ...}``."""
+        return dict(self._described)
+
+    @cached_property
+    def _described(self) -> dict[str, Any]:
         out: dict[str, Any] = {"name": type(self).__name__}
         for f in dataclasses.fields(self):
             out[f.name] = plain(getattr(self, f.name))

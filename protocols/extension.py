@@ -15,6 +15,7 @@ Newtonian liquid.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import ClassVar
 
 import numpy as np
@@ -100,13 +101,17 @@ class PlanarExtension(Protocol):
         """The duration ``strain / rate`` must be a finite time."""
         check_duration(self.strain, self.rate)
 
-    @property
+    @cached_property
     def flow(self) -> Flow:
         """The planar extension flow at ``rate``."""
         return Flow.planar_extension(self.rate)
 
     def times(self) -> np.ndarray:
-        """Output times ``linspace(0, strain, n) / rate``, shape ``(n,)``."""
+        """Output times ``linspace(0, strain, n) / rate``, shape ``(n,)`` (a fresh copy)."""
+        return self._grid.copy()
+
+    @cached_property
+    def _grid(self) -> np.ndarray:
         return np.linspace(0.0, self.strain, int(self.n)) / self.rate
 
     def run(self, material, **options) -> Response:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -209,7 +210,7 @@ class Oscillatory(Protocol):
              "points_per_cycle": Integer(32), "tol": Real(0.0, 1.0),
              "method": Choice(METHODS), "max_cycles": Integer(1)}
 
-    @property
+    @cached_property
     def flow(self) -> Flow:
         """The oscillatory shear flow ``gamma(t) = amplitude sin(frequency t)``."""
         return Flow.oscillatory_shear(self.amplitude, self.frequency)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -110,13 +111,17 @@ class Startup(Protocol):
             raise ValueError("stop_at_threshold needs a threshold")
         check_duration(self.strain, self.rate)
 
-    @property
+    @cached_property
     def flow(self) -> Flow:
         """The imposed flow, simple shear at ``rate``."""
         return Flow.simple_shear(self.rate)
 
     def times(self) -> np.ndarray:
-        """Output times ``linspace(0, strain, n) / rate``, shape ``(n,)``."""
+        """Output times ``linspace(0, strain, n) / rate``, shape ``(n,)`` (a fresh copy)."""
+        return self._grid.copy()
+
+    @cached_property
+    def _grid(self) -> np.ndarray:
         return np.linspace(0.0, self.strain, self.n) / self.rate
 
     def run(self, material, **options) -> Response:

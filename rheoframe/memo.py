@@ -1,4 +1,4 @@
-"""Explicit, bounded memo tables (no hidden state on frozen objects, no unbounded growth).
+"""Explicit, bounded memo tables (no unbounded growth), and the per-object caches.
 
 A :class:`BoundedMemo` maps a hashable key to a computed value and keeps at most
 ``maxsize`` entries, dropping the least recently used.  Each table is a named module-level
@@ -19,6 +19,18 @@ the in-process memos of the core (the code cache on disk is :mod:`rheoframe.cach
 - :data:`rheoframe.solving.sensitivity.SENSITIVITY_SYSTEMS` (32): key the pattern of
   ``_MEMO`` plus the parameters differentiated, value the augmented ``CompiledSystem`` and
   its ``Bindings`` (as ``_MEMO``).
+
+Besides these tables, some frozen objects keep what they derive from their own settings
+alone, in their instance ``__dict__`` (so it lives and dies with the object, and a copy by
+:func:`dataclasses.replace` starts without it):
+
+- protocols: ``flow`` (a :class:`functools.cached_property`), the output-time grid
+  ``_grid`` (``times()`` returns a copy of it) and ``_described`` (``to_dict()`` returns a
+  copy);
+- solvers: ``_memo`` (:func:`rheoframe.solvers._memo`): :class:`~rheoframe.solvers.Auto`'s
+  chosen method and description, and the compiled kernels' setting tuples per
+  ``CompiledSystem.key``; :meth:`~rheoframe.solvers.Solver.bounded` drops it from its copy;
+- ``CompiledSystem`` and ``StateLayout``: cached properties of their own structure.
 
 None of them changes a number: each holds what would be computed again, from the same
 inputs, on a miss.

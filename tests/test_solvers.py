@@ -63,3 +63,15 @@ def test_odeint_has_no_events():
     with pytest.raises(ValueError, match="events"):
         rf.protocols.Startup(1.0, 1.0, n=3, threshold=0.1).run(TissueModel(p0=3.7),
                                                                solver=rf.Odeint())
+
+
+def test_a_bounded_copy_forgets_what_its_original_derived():
+    """A solver memoizes what it derives from its settings (the chosen method, the kernel's
+    setting tuples); :meth:`Solver.bounded` copies the solver, so the copy must not inherit
+    choices made under the old ``max_step``."""
+    solver = rf.solvers.Auto(rtol=1e-6)
+    TissueModel(p0=3.8).respond(rf.Flow.simple_shear(1e-2), np.linspace(0.0, 100.0, 11),
+                                solver=solver)
+    bounded = solver.bounded(1e-3)
+    assert bounded.choose().max_step == 1e-3
+    assert solver.choose().max_step == solver.max_step

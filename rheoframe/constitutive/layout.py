@@ -61,10 +61,11 @@ class StateLayout:
         return cls(tuple(entries), ranks)
 
     @cached_property
-    def _plan(self) -> tuple[dict, dict]:
+    def _plan(self) -> tuple[dict, dict, dict]:
         """Where :meth:`unpack` finds each field: per tensor its ``(column, row, col)``
         entries, per scalar ``(column, reference, rate_power)`` (the last entry of a field
-        wins, as in a plain loop).
+        wins, as in a plain loop), and per tensor with all three components the columns of
+        its ``xx, xy, yx, yy`` entries (one gather).
         """
         tensors: dict[str, list[tuple[int, int, int]]] = {}
         scalars: dict[str, tuple[int, str | None, int]] = {}
@@ -76,7 +77,13 @@ class StateLayout:
                 tensors.setdefault(v.field, []).append((k, i, j))
             else:
                 scalars[v.field] = (k, v.reference, v.rate_power)
-        return tensors, scalars
+        gathers = {}
+        for name, entries in tensors.items():
+            column = {(i, j): k for k, i, j in entries}
+            if len(column) == 3 and len(entries) == 3:
+                gathers[name] = np.array([column[0, 0], column[0, 1], column[0, 1],
+                                          column[1, 1]])
+        return tensors, scalars, gathers
 
     @property
     def size(self) -> int:
@@ -112,10 +119,12 @@ class StateLayout:
         single = Y.ndim == 1
         Y2 = Y[None, :] if single else Y
         n = Y2.shape[0]
-        tensors, scalars = self._plan
+        tensors, scalars, gathers = self._plan
         fields: dict[str, np.ndarray] = {}
         for name, rank in self.ranks.items():
-            if rank == 2:
+            if name in gathers:
+                fields[name] = Y2[:, gathers[name]].reshape(n, 2, 2)
+            elif rank == 2:
                 T = np.zeros((n, 2, 2))
                 if name in tensors:
                     for k, i, j in tensors[name]:       # strided copies, no fancy indexing

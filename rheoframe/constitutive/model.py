@@ -28,6 +28,7 @@ import numpy as np
 
 from rheoframe.analysis.response import Response
 from rheoframe.constitutive.fields import Parameter, Scalar, SymmetricTensor
+from rheoframe.constitutive.unknowns import COMPONENTS
 from rheoframe.flow import SIMPLE_SHEAR, Flow, Loading
 from rheoframe.material import Capabilities, Material, PeriodicState, SteadyState
 
@@ -45,6 +46,9 @@ class ConstitutiveModel(Material):
     capabilities = Capabilities(restart=True, instantaneous_step=True, stress_control=True)
     _parameter_specs: ClassVar[dict[str, Parameter]]        # set for each subclass
     _field_specs: ClassVar[dict[str, Scalar | SymmetricTensor]]
+    #: ``(field, label, (i, j))`` of every tensor component, e.g. ``("sigma", "sigma_xy",
+    #: (0, 1))``: what the pruning of a compiled system looks at
+    _tensor_components: ClassVar[tuple[tuple[str, str, tuple[int, int]], ...]]
     _values: dict[str, float]                                 # the parameters, set once
 
     def __init_subclass__(cls, **kwargs) -> None:
@@ -56,6 +60,9 @@ class ConstitutiveModel(Material):
         cls._field_specs = {
             k: v for k, v in members.items() if isinstance(v, Scalar | SymmetricTensor)
         }
+        cls._tensor_components = tuple(
+            (name, f"{name}_{comp}", ij) for name, spec in cls._field_specs.items()
+            if spec.rank == 2 for comp, ij in COMPONENTS.items())
         if "time" in cls._field_specs or {"rate", "rate_amplitude", "frequency"} & set(
                 cls._parameter_specs):
             raise TypeError(f"{cls.__name__}: 'time' (field) and 'rate', 'rate_amplitude', "

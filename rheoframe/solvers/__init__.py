@@ -28,6 +28,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from rheoframe.validation import Integer, real
+
 __all__ = ["Solver", "Event", "Solution", "SolverError", "Rosenbrock", "Radau", "Auto", "Scipy",
            "Odeint", "DEFAULT", "STATISTICS", "check_solver"]
 
@@ -192,6 +194,7 @@ class Solver(ABC):
         if max_step >= self.max_step:
             return self
         bounded = copy(self)           # settings already validated; max_step stays > 0
+        bounded.__dict__.pop("_memo", None)     # derived from the old max_step
         object.__setattr__(bounded, "max_step", float(max_step))
         return bounded
 
@@ -222,8 +225,6 @@ def _jump_vector(jumps) -> np.ndarray:
 
 
 def _check_tolerances(rtol: float, atol) -> None:
-    from rheoframe.validation import real
-
     real("rtol", rtol, 0.0, 1.0)
     if isinstance(atol, dict):
         for key, value in atol.items():
@@ -232,15 +233,29 @@ def _check_tolerances(rtol: float, atol) -> None:
         real("atol", atol, 0.0, closed="lower")
 
 
+_AT_LEAST_ONE = Integer(1)
+
+
 def _check_compiled(solver) -> None:
     """The settings the compiled solvers share (:class:`Rosenbrock`, :class:`Radau`)."""
-    from rheoframe.validation import Integer, Real
-
     _check_tolerances(solver.rtol, solver.atol)
-    Real(0.0, 1.0, closed="both")("scale_floor", solver.scale_floor)
-    Integer(1)("max_steps", solver.max_steps)
-    Real(0.0, allow_inf=True)("max_step", solver.max_step)
-    Real(0.0, optional=True)("first_step", solver.first_step)
+    real("scale_floor", solver.scale_floor, 0.0, 1.0, closed="both")
+    _AT_LEAST_ONE("max_steps", solver.max_steps)
+    real("max_step", solver.max_step, 0.0, allow_inf=True)
+    if solver.first_step is not None:
+        real("first_step", solver.first_step, 0.0)
+
+
+def _memo(solver) -> dict:
+    """A frozen solver's own table of what it derives from its settings alone (the chosen
+    method, its description, the kernel's setting tuples per variable labels); a copy made
+    by :func:`dataclasses.replace` or :meth:`Solver.bounded` starts a fresh one.
+    """
+    memo = solver.__dict__.get("_memo")
+    if memo is None:
+        memo = {}
+        object.__setattr__(solver, "_memo", memo)
+    return memo
 
 
 @dataclass(frozen=True)
@@ -296,12 +311,15 @@ class Rosenbrock(Solver):
         Y = np.empty((s_out.size, y0.size))
         stats = np.zeros(4, dtype=np.int64)
         result = np.zeros(2)
-        tolerances = rb.Tolerances(float(self.rtol), _atol_vector(self.atol, system._labels),
-                                   float(self.scale_floor))
-        controller = rb.Controller(float(self.first_step or 0.0), float(self.max_step),
-                                   self.max_steps)
-        status = system.rosenbrock(tuple(rb.METHODS[self.method]), tuple(tolerances),
-                                   tuple(controller), y0, c, s_out, system.lower_bounds,
+        settings = _memo(self).get(system.key)
+        if settings is None:
+            tolerances = rb.Tolerances(float(self.rtol), _atol_vector(self.atol, system._labels),
+                                       float(self.scale_floor))
+            controller = rb.Controller(float(self.first_step or 0.0), float(self.max_step),
+                                       self.max_steps)
+            settings = (tuple(rb.METHODS[self.method]), tuple(tolerances), tuple(controller))
+            _memo(self)[system.key] = settings
+        status = system.rosenbrock(*settings, y0, c, s_out, system.lower_bounds,
                                    _jump_vector(jumps),
                                    0 if event is None else 1 + event.terminal,
                                    0.0 if event is None else float(event.level), Y, stats,
@@ -366,13 +384,16 @@ class Radau(Solver):
         Y = np.empty((s_out.size, y0.size))
         stats = np.zeros(5, dtype=np.int64)
         result = np.zeros(2)
-        tolerances = Tolerances(float(self.rtol), _atol_vector(self.atol, system._labels),
-                                float(self.scale_floor))
-        controller = Controller(float(self.first_step or 0.0), float(self.max_step),
-                                self.max_steps, 0.9, 0.2, 8.0, 0.25)
-        newton = radau.Newton(radau.newton_tolerance(float(self.rtol)))
-        status = system.radau(tuple(tolerances), tuple(controller), tuple(newton), y0, c,
-                              s_out, system.lower_bounds, _jump_vector(jumps),
+        settings = _memo(self).get(system.key)
+        if settings is None:
+            tolerances = Tolerances(float(self.rtol), _atol_vector(self.atol, system._labels),
+                                    float(self.scale_floor))
+            controller = Controller(float(self.first_step or 0.0), float(self.max_step),
+                                    self.max_steps, 0.9, 0.2, 8.0, 0.25)
+            newton = radau.Newton(radau.newton_tolerance(float(self.rtol)))
+            settings = (tuple(tolerances), tuple(controller), tuple(newton))
+            _memo(self)[system.key] = settings
+        status = system.radau(*settings, y0, c, s_out, system.lower_bounds, _jump_vector(jumps),
                               0 if event is None else 1 + event.terminal,
                               0.0 if event is None else float(event.level), Y, stats, result)
         if status != 0:
@@ -432,9 +453,17 @@ class Auto(Solver):
         """The solver for a problem whose right-hand side has kinks at ``jumps`` (clock
         values; ``None`` or empty: none).
         """
-        if self.rtol < RADAU_BELOW and _jump_vector(jumps).size == 0:
-            return Radau(rtol=self.rtol, atol=self.atol, max_step=self.max_step)
-        return Rosenbrock("RODAS5", rtol=self.rtol, atol=self.atol, max_step=self.max_step)
+        smooth = jumps is None or len(jumps) == 0
+        memo = _memo(self)
+        chosen = memo.get(smooth)
+        if chosen is None:
+            if self.rtol < RADAU_BELOW and smooth:
+                chosen = Radau(rtol=self.rtol, atol=self.atol, max_step=self.max_step)
+            else:
+                chosen = Rosenbrock("RODAS5", rtol=self.rtol, atol=self.atol,
+                                    max_step=self.max_step)
+            memo[smooth] = chosen
+        return chosen
 
     def solve(self, system, y0, c, s_out, event=None, jumps=None) -> Solution:
         """Integrate with :meth:`choose`'s solver (see :meth:`Solver.solve`)."""
@@ -442,9 +471,12 @@ class Auto(Solver):
 
     def describe(self) -> dict:
         """Tolerances and the method taken without and with kinks, as plain data."""
-        return {"name": "auto", "rtol": self.rtol, "atol": self.atol,
-                "smooth": self.choose().describe()["name"],
-                "kinks": self.choose([0.0]).describe()["name"]}
+        memo = _memo(self)
+        if "describe" not in memo:
+            memo["describe"] = {"name": "auto", "rtol": self.rtol, "atol": self.atol,
+                                "smooth": self.choose().describe()["name"],
+                                "kinks": self.choose([0.0]).describe()["name"]}
+        return dict(memo["describe"])
 
 
 class _Counted:
@@ -634,6 +666,8 @@ def _compiled_solve(solver, system, y0, c, s_out, event, jumps):
     counts = counts.copy()
     if native:
         return Y, counts, (float(located),)
+    if not events:
+        return Y, counts, ()
     locations, extra = _locate(solver, system, c, s_out, Y, events, jumps, counts.size)
     return Y, counts + extra, locations
 

@@ -21,7 +21,6 @@ import numpy as np
 
 from rheoframe.constitutive.codegen import CompiledSystem, compiled_system, parameter_vector
 from rheoframe.constitutive.layout import StateLayout
-from rheoframe.constitutive.unknowns import COMPONENTS as _COMPONENTS
 from rheoframe.flow import Flow
 from rheoframe.memo import BoundedMemo
 
@@ -72,10 +71,8 @@ def system_for(model, flow: Flow, state: dict, clock: str | None = None):
     """The compiled system for ``model`` under ``flow`` from ``state`` (prunes zeros)."""
     clock = clock or clock_for(flow)
     waveform = "constant" if flow.frequency is None else "harmonic"
-    zero = frozenset(
-        f"{name}_{comp}" for name, spec in type(model)._field_specs.items()
-        if spec.rank == 2 for comp, (i, j) in _COMPONENTS.items()
-        if state[name][i, j] == 0.0)
+    zero = frozenset(label for name, label, ij in type(model)._tensor_components
+                     if state[name][ij] == 0.0)
     return compiled_system(type(model), flow, clock, zero, waveform)
 
 
