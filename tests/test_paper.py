@@ -321,3 +321,45 @@ def test_refit_variants_recover_the_truth_and_resume(tmp_path, monkeypatch):
     assert refit_variants(tmp_path / "data", tmp_path / "v.json", names) == records
     with pytest.raises(ValueError, match="unknown variant"):
         refit_variants(tmp_path / "data", tmp_path / "v.json", ["no_such"])
+
+
+@pytest.mark.slow
+def test_a_subset_of_the_data_is_the_record_of_a_run_of_that_subset(tmp_path):
+    """``subset_data`` of a run's files equals, byte for byte, the files of a second run of
+    only those ``p0`` and rates (each curve is one point's seed average)."""
+    from rheoframe.apps.paper import collect
+    from rheoframe.apps.paper_data import save_data, subset_data, sweep_cost
+    from rheoframe.sweep import open as open_store
+
+    full = PaperSettings.quick(cells=16, seeds=2, strain=2.0, n=21, p0s=(3.6, 3.8, 3.95),
+                               rates=(0.03, 0.1), startup_rate=0.1)
+    part = PaperSettings.quick(cells=16, seeds=2, strain=2.0, n=21, p0s=(3.6, 3.95),
+                               rates=(0.1,), startup_rate=0.1)
+    for name, settings in (("full", full), ("part", part)):
+        settings.sweep().run(tmp_path / name / "store", workers=1, progress=False)
+        store = open_store(tmp_path / name / "store")
+        save_data(collect(store, settings), settings, tmp_path / name / "data",
+                  sweep_cost(store))
+    subset_data(tmp_path / "full" / "data", tmp_path / "subset", part.p0s, part.rates)
+    for name in ("startup.csv", "flow.csv", "rest.csv"):
+        assert (tmp_path / "subset" / name).read_bytes() == (
+            tmp_path / "part" / "data" / name).read_bytes(), name
+    settings = json.loads((tmp_path / "subset" / "settings.json").read_text())
+    assert settings["settings"] == json.loads(
+        (tmp_path / "part" / "data" / "settings.json").read_text())["settings"]
+    assert settings["cost"]["subset_of"] == str(tmp_path / "full" / "data")
+
+
+def test_a_subset_names_what_the_data_do_not_hold(tmp_path):
+    from rheoframe.apps.paper_data import load_data, subset_data
+
+    _toy_data_dir(tmp_path)
+    with pytest.raises(ValueError, match=r"p0s: \[3\.7\] not in"):
+        subset_data(tmp_path / "data", tmp_path / "sub", (3.6, 3.7), (0.1,))
+    with pytest.raises(ValueError, match=r"rates: \[0\.003\] not in"):
+        subset_data(tmp_path / "data", tmp_path / "sub", (3.6, 4.0), (0.003,))
+    subset_data(tmp_path / "data", tmp_path / "sub", (4.0, 3.6), (0.1,))
+    data, settings, cost = load_data(tmp_path / "sub")
+    assert list(data["startup"]) == [3.6, 4.0]       # the fit's order, as written
+    assert settings.p0s == (4.0, 3.6) and settings.all_rates == [0.01, 0.1]
+    assert cost == {"subset_of": str(tmp_path / "data"), "cpu_hours_of_all": 0.5}

@@ -63,10 +63,12 @@ def entry(out: str | Path) -> dict:
     """The ``finite_size.json`` record of one ``rheoframe paper`` output directory.
 
     Keys: ``n_cells``, ``seeds``, ``p0``, ``rates`` (with the startup rate), ``strain``,
-    ``t1_rule``, ``scheme``, ``cpu_hours``, ``parameters`` (``{name: {value, error}}``, the
+    ``t1_rule``, ``scheme``, ``cpu_hours`` (``None`` for a subset of another run's data),
+    ``grid`` (:func:`grid_label`), ``parameters`` (``{name: {value, error}}``, the
     fixed ``tau0`` left out), ``reduced_chi2``, ``dof``, ``n_points``, ``rigidity_transition``
     and ``misfit`` (:func:`misfit`, with ``rest_states_chi2``: the part of the fit's
-    chi-square from the rest-state points, which have no residual file).
+    chi-square from the rest-state points, which have no residual file); ``subset_of``
+    where the data are a subset of another run's (:func:`~.paper_data.subset_data`).
     """
     out = Path(out)
     summary = json.loads((out / "paper.json").read_text())
@@ -74,24 +76,48 @@ def entry(out: str | Path) -> dict:
     settings = summary["settings"]
     extra = settings.get("extra", {})
     rates = sorted({*map(float, settings["rates"]), float(settings["startup_rate"])})
+    cost = summary.get("cost") or {}
     where = misfit(out / "fits")
     where["rest_states_chi2"] = fitted["reduced_chi2"] * fitted["dof"] - where["chi2"]
     parameters = {name: {"value": p["value"], "error": p["error"]}
                   for name, p in fitted["parameters"].items() if not p.get("fixed", False)
                   and p.get("error") is not None}
-    return {"n_cells": settings["cells"], "seeds": settings["seeds"],
-            "p0": list(settings["p0s"]), "rates": rates, "strain": settings["strain"],
-            "t1_rule": extra.get("t1_rule", "energy"), "scheme": extra.get("scheme", "rkc"),
-            "cpu_hours": round(float(summary.get("cost", {}).get("cpu_hours", np.nan)), 3),
-            "parameters": parameters, "reduced_chi2": fitted["reduced_chi2"],
-            "dof": fitted["dof"], "n_points": fitted["n_points"],
-            "rigidity_transition": summary["rigidity_transition"],
-            "misfit": where}
+    record = {"n_cells": settings["cells"], "seeds": settings["seeds"],
+              "p0": list(settings["p0s"]), "rates": rates, "strain": settings["strain"],
+              "t1_rule": extra.get("t1_rule", "energy"), "scheme": extra.get("scheme", "rkc"),
+              "cpu_hours": None if cost.get("cpu_hours") is None
+              else round(float(cost["cpu_hours"]), 3),
+              "grid": grid_label(settings),
+              "parameters": parameters, "reduced_chi2": fitted["reduced_chi2"],
+              "dof": fitted["dof"], "n_points": fitted["n_points"],
+              "rigidity_transition": summary["rigidity_transition"],
+              "misfit": where}
+    if "subset_of" in cost:
+        record["subset_of"] = cost["subset_of"]
+    return record
+
+
+def grid_label(settings: dict) -> str:
+    """``"paper"`` for the paper's grid (its 11 ``p0``, its 7 rates, strain 10, 3 seeds or
+    more), else what the grid holds, e.g. ``"6 p0 x 5 rates, strain 10"``: fits on
+    different grids are different measurements, and are not joined in a plot.
+    """
+    from rheoframe.apps.paper import PaperSettings
+
+    paper = PaperSettings.__dataclass_fields__
+    rates = {*map(float, settings["rates"]), float(settings["startup_rate"])}
+    if (tuple(settings["p0s"]) == paper["p0s"].default and settings["seeds"] >= 3
+            and rates == set(paper["rates"].default) and settings["strain"] == 10.0):
+        return "paper"
+    n = len(rates)
+    return (f"{len(settings['p0s'])} p0 x {n} rate{'s' * (n > 1)}, strain "
+            f"{settings['strain']:g}")
 
 
 def write_study(entries: list[dict], path: str | Path) -> Path:
     """``{"runs": entries}`` sorted by size and protocol, as JSON at ``path``."""
-    runs = sorted(entries, key=lambda e: (e["n_cells"], e["t1_rule"], e["scheme"]))
+    runs = sorted(entries, key=lambda e: (e["n_cells"], e["t1_rule"], e["scheme"],
+                                          e.get("grid", "paper") != "paper", e.get("grid")))
     path = Path(path)
     path.write_text(json.dumps({"runs": runs}, indent=1) + "\n")
     return path
@@ -99,7 +125,7 @@ def write_study(entries: list[dict], path: str | Path) -> Path:
 
 def plot_study(entries: list[dict], path: str | Path) -> Path:
     """Each fitted parameter against ``1 / sqrt(N_c)`` (error bars), the paper's value as a
-    dashed line, one marker per vertex protocol; 300 dpi.
+    dashed line, one marker and line per vertex protocol and grid; 300 dpi.
     """
     import matplotlib
 
@@ -111,17 +137,18 @@ def plot_study(entries: list[dict], path: str | Path) -> Path:
 
     names = ["p0_star", "alpha", "beta", "tau_p", "C", "orientation_scale"]
     fig, axes = plt.subplots(2, 3, figsize=(9, 5.5), sharex=True)
-    protocols = sorted({(e["t1_rule"], e["scheme"]) for e in entries})
-    markers = dict(zip(protocols, "osD^", strict=False))
+    protocols = sorted({(e["t1_rule"], e["scheme"], e.get("grid", "paper")) for e in entries})
+    markers = dict(zip(protocols, "osD^v<>p", strict=False))
     for ax, name in zip(axes.flat, names, strict=True):
         for protocol in protocols:
-            rows = [e for e in entries if (e["t1_rule"], e["scheme"]) == protocol
-                    and name in e["parameters"]]
+            rows = sorted((e for e in entries
+                           if (e["t1_rule"], e["scheme"], e.get("grid", "paper")) == protocol
+                           and name in e["parameters"]), key=lambda e: e["n_cells"])
             x = [1 / np.sqrt(e["n_cells"]) for e in rows]
             y = [e["parameters"][name]["value"] for e in rows]
             dy = [e["parameters"][name]["error"] for e in rows]
             ax.errorbar(x, y, yerr=dy, marker=markers[protocol], ls="-", capsize=3,
-                        label=f"T1 {protocol[0]}, {protocol[1]}")
+                        label=f"T1 {protocol[0]}, {protocol[1]}; {protocol[2]}")
         if name in PAPER_VALUES:
             ax.axhline(PAPER_VALUES[name], color="k", ls="--", lw=1, label="paper (4096)")
         ax.set_title(name, fontsize=9)

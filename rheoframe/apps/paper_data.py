@@ -29,7 +29,7 @@ import numpy as np
 if TYPE_CHECKING:
     from rheoframe.apps.paper import PaperSettings
 
-__all__ = ["OBSERVABLES", "save_data", "load_data", "sweep_cost"]
+__all__ = ["OBSERVABLES", "save_data", "load_data", "subset_data", "sweep_cost"]
 
 #: The seed-averaged observables of every curve.
 OBSERVABLES = ("shear_stress", "orientation_xy", "perimeter")
@@ -161,3 +161,65 @@ def load_data(directory: str | Path) -> tuple[dict, PaperSettings, dict]:
                      for r in rest.itertuples()},
             "g0": {round(float(r.p0), 6): float(r.initial_modulus) for r in rest.itertuples()}}
     return data, settings, record.get("cost", {})
+
+
+def subset_data(directory: str | Path, out: str | Path, p0s, rates) -> Path:
+    """Write the part of a data directory that a run of fewer ``p0`` and rates would have
+    made: the same seed-averaged curves, only those points.
+
+    Every curve of :func:`~rheoframe.apps.paper.collect` is the average over the seeds of one
+    ``(p0, rate)`` alone, so a subset of the files is bit for bit the record of a run of
+    just that subset (same tiling size, seeds, strain and vertex settings).  The finite-size
+    study uses it to compare sizes on the grid the largest size could afford.
+
+    Parameters
+    ----------
+    directory : str or Path
+        A data directory (:func:`save_data`).
+    out : str or Path
+        Where to write the subset (created if missing).
+    p0s : sequence of float
+        The ``p0`` values to keep (at least 2), each present in ``directory``.
+    rates : sequence of float
+        The flow-curve rates to keep, each present in ``directory``; the startup rate is
+        always kept (its runs are the startup curves).
+
+    Returns
+    -------
+    Path
+        ``out``.  Its ``settings.json`` has the subset's ``p0s`` and ``rates``; its cost is
+        ``{"subset_of": <directory>, "cpu_hours_of_all": <the whole run's>}``.
+
+    Raises
+    ------
+    ValueError
+        Naming a ``p0`` or rate that ``directory`` does not hold.
+    """
+    from dataclasses import replace
+
+    data, settings, cost = load_data(directory)
+    keep = [round(float(p), 6) for p in p0s]
+    missing = [p for p in keep if p not in data["startup"]]
+    if missing:
+        raise ValueError(f"p0s: {missing} not in {directory} (it holds "
+                         f"{sorted(data['startup'])})")
+    held = set(settings.all_rates)
+    absent = [float(r) for r in rates if float(r) not in held]
+    if absent:
+        raise ValueError(f"rates: {absent} not in {directory} (it holds {sorted(held)})")
+    sub = replace(settings, p0s=tuple(float(p) for p in p0s),
+                  rates=tuple(float(r) for r in rates))
+    wanted = set(sub.all_rates)
+    order = [p for p in data["startup"] if p in keep]          # the fit's order, kept
+    flow = {}
+    for p in order:
+        cur = data["flow"][p]
+        mask = np.isin(cur["rate"], sorted(wanted))
+        flow[p] = {"rate": cur["rate"][mask],
+                   **{name: tuple(v[mask] for v in cur[name]) for name in OBSERVABLES}}
+    subset = {"startup": {p: data["startup"][p] for p in order}, "flow": flow,
+              "rest": {p: data["rest"][p] for p in order},
+              "g0": {p: data["g0"][p] for p in order}}
+    save_data(subset, sub, out, {"subset_of": str(directory),
+                                 "cpu_hours_of_all": cost.get("cpu_hours")})
+    return Path(out)
