@@ -363,3 +363,18 @@ def test_a_subset_names_what_the_data_do_not_hold(tmp_path):
     assert list(data["startup"]) == [3.6, 4.0]       # the fit's order, as written
     assert settings.p0s == (4.0, 3.6) and settings.all_rates == [0.01, 0.1]
     assert cost == {"subset_of": str(tmp_path / "data"), "cpu_hours_of_all": 0.5}
+
+
+def test_the_grid_label_tells_the_papers_grid_from_a_reduced_one():
+    from dataclasses import asdict
+
+    from rheoframe.apps.finite_size import grid_label
+    from rheoframe.apps.paper import PAPER_P0S, PAPER_RATES
+
+    paper = {"p0s": list(PAPER_P0S), "rates": list(PAPER_RATES), "startup_rate": 1e-3,
+             "seeds": 3, "strain": 10.0}
+    assert grid_label(paper) == "paper"
+    assert grid_label({**paper, "seeds": 2}) == "11 p0 x 7 rates, strain 10"
+    assert grid_label({**paper, "rates": [1e-3]}) == "11 p0 x 1 rate, strain 10"
+    quick = asdict(PaperSettings.quick())
+    assert grid_label(quick) == "6 p0 x 3 rates, strain 6"

@@ -102,12 +102,11 @@ def grid_label(settings: dict) -> str:
     more), else what the grid holds, e.g. ``"6 p0 x 5 rates, strain 10"``: fits on
     different grids are different measurements, and are not joined in a plot.
     """
-    from rheoframe.apps.paper import PaperSettings
+    from rheoframe.apps.paper import PAPER_P0S, PAPER_RATES
 
-    paper = PaperSettings.__dataclass_fields__
     rates = {*map(float, settings["rates"]), float(settings["startup_rate"])}
-    if (tuple(settings["p0s"]) == paper["p0s"].default and settings["seeds"] >= 3
-            and rates == set(paper["rates"].default) and settings["strain"] == 10.0):
+    if (tuple(settings["p0s"]) == PAPER_P0S and settings["seeds"] >= 3
+            and rates == set(PAPER_RATES) and settings["strain"] == 10.0):
         return "paper"
     n = len(rates)
     return (f"{len(settings['p0s'])} p0 x {n} rate{'s' * (n > 1)}, strain "

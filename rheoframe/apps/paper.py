@@ -44,6 +44,12 @@ __all__ = ["PaperSettings", "PAPER_VALUES", "run_paper", "add_subparser", "p0_co
 #: The paper's best-fit values (Appendix).
 PAPER_VALUES = {"p0_star": 3.85, "alpha": 0.36, "beta": 2.0, "tau_p": 0.1}
 
+#: The paper's target shape indices, 3.50, 3.55, ... 4.00.
+PAPER_P0S: tuple = tuple(np.round(np.arange(3.5, 4.0001, 0.05), 2).tolist())
+#: The paper's flow-curve rates.
+PAPER_RATES: tuple = (1e-4, 3e-4, 1e-3, 3e-3, 1e-2, 3e-2, 1e-1)
+
+
 @dataclass(frozen=True)
 class PaperSettings:
     """What ``rheoframe paper`` runs.  The defaults are the paper's protocol (a cluster run:
@@ -82,8 +88,8 @@ class PaperSettings:
     seeds: int = 3
     strain: float = 10.0
     n: int = 201
-    p0s: tuple = tuple(np.round(np.arange(3.5, 4.0001, 0.05), 2).tolist())
-    rates: tuple = (1e-4, 3e-4, 1e-3, 3e-3, 1e-2, 3e-2, 1e-1)
+    p0s: tuple = PAPER_P0S
+    rates: tuple = PAPER_RATES
     startup_rate: float = 1e-3
     orientation: str = "paper"
     vary_time_scale: bool = False
