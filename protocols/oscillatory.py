@@ -193,7 +193,7 @@ class Oscillatory(Protocol):
     method : {"shooting", "integrate"}
         Newton shooting (default), or plain integration until periodic (up to
         ``max_cycles``).  Either way the result is verified: the last two periods must
-        agree to ``tol`` (after shooting, up to 10 more periods are integrated to polish it).
+        agree to ``tol`` (after shooting, up to 12 more periods are integrated to polish it).
     max_cycles : int
         Period limit of ``method="integrate"``.
     """

@@ -376,5 +376,7 @@ def test_the_grid_label_tells_the_papers_grid_from_a_reduced_one():
     assert grid_label(paper) == "paper"
     assert grid_label({**paper, "seeds": 2}) == "11 p0 x 7 rates, strain 10"
     assert grid_label({**paper, "rates": [1e-3]}) == "11 p0 x 1 rate, strain 10"
+    assert (grid_label({**paper, "rates": [3e-3, 1e-2], "startup_rate": 3e-3})
+            == "11 p0 x 2 rates, strain 10, startup at 0.003")
     quick = asdict(PaperSettings.quick())
     assert grid_label(quick) == "6 p0 x 3 rates, strain 6"

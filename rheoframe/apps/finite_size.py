@@ -62,7 +62,8 @@ def misfit(fits: str | Path) -> dict:
 def entry(out: str | Path) -> dict:
     """The ``finite_size.json`` record of one ``rheoframe paper`` output directory.
 
-    Keys: ``n_cells``, ``seeds``, ``p0``, ``rates`` (with the startup rate), ``strain``,
+    Keys: ``n_cells``, ``seeds``, ``p0``, ``rates`` (with the startup rate),
+    ``startup_rate`` (the rate of the startup curves), ``strain``,
     ``t1_rule``, ``scheme``, ``cpu_hours`` (``None`` for a subset of another run's data),
     ``grid`` (:func:`grid_label`), ``parameters`` (``{name: {value, error}}``, the
     fixed ``tau0`` left out), ``reduced_chi2``, ``dof``, ``n_points``, ``rigidity_transition``
@@ -83,7 +84,8 @@ def entry(out: str | Path) -> dict:
                   for name, p in fitted["parameters"].items() if not p.get("fixed", False)
                   and p.get("error") is not None}
     record = {"n_cells": settings["cells"], "seeds": settings["seeds"],
-              "p0": list(settings["p0s"]), "rates": rates, "strain": settings["strain"],
+              "p0": list(settings["p0s"]), "rates": rates,
+              "startup_rate": float(settings["startup_rate"]), "strain": settings["strain"],
               "t1_rule": extra.get("t1_rule", "energy"), "scheme": extra.get("scheme", "rkc"),
               "cpu_hours": None if cost.get("cpu_hours") is None
               else round(float(cost["cpu_hours"]), 3),
@@ -99,8 +101,9 @@ def entry(out: str | Path) -> dict:
 
 def grid_label(settings: dict) -> str:
     """``"paper"`` for the paper's grid (its 11 ``p0``, its 7 rates, strain 10, 3 seeds or
-    more), else what the grid holds, e.g. ``"6 p0 x 5 rates, strain 10"``: fits on
-    different grids are different measurements, and are not joined in a plot.
+    more), else what the grid holds, e.g. ``"6 p0 x 5 rates, strain 10"``, with
+    ``", startup at 0.003"`` where the startup curves are not at the paper's ``1e-3``: fits
+    on different grids are different measurements, and are not joined in a plot.
     """
     from rheoframe.apps.paper import PAPER_P0S, PAPER_RATES
 
@@ -109,8 +112,9 @@ def grid_label(settings: dict) -> str:
             and rates == set(PAPER_RATES) and settings["strain"] == 10.0):
         return "paper"
     n = len(rates)
+    startup = float(settings["startup_rate"])
     return (f"{len(settings['p0s'])} p0 x {n} rate{'s' * (n > 1)}, strain "
-            f"{settings['strain']:g}")
+            f"{settings['strain']:g}" + (f", startup at {startup:g}" if startup != 1e-3 else ""))
 
 
 def write_study(entries: list[dict], path: str | Path) -> Path:

@@ -14,7 +14,7 @@
     [options]                              # optional solver settings
     starts = 1                             # multi-start: the initial point + random ones
     seed = 0
-    jacobian = "central"                   # or "forward", "2-point"
+    jacobian = "central"                   # or "forward", "2-point", "sensitivity"
     rtol = 1e-10                           # integrator tolerance inside the fit
     scale_covariance = true                # scale the errors by the reduced chi2
 
