@@ -505,9 +505,12 @@ def plot_side_by_side(data: dict, startup: dict, flow: dict, settings: PaperSett
         axes[0, 0].set_title(f"vertex model (N = {settings.cells}, {settings.seeds} seeds)",
                              fontsize=9)
         axes[0, 1].set_title("fitted constitutive model", fontsize=9)
-        axes[0, 0].legend(title="p0", fontsize=6, title_fontsize=7, ncol=2, frameon=False)
+        # one legend for the figure, below the panels: inside one it hides data
+        handles, labels = axes[0, 0].get_legend_handles_labels()
+        fig.legend(handles, labels, title="p0", loc="lower center", ncol=min(len(labels), 11),
+                   fontsize=6, title_fontsize=7, frameon=False)
         fig.suptitle(f"{title}: vertex (left) and fitted continuum (right)", fontsize=10)
-        fig.tight_layout()
+        fig.tight_layout(rect=(0.0, 0.06, 1.0, 1.0))
         path = out / name
         fig.savefig(path, dpi=DEFAULT_DPI)
         plt.close(fig)
