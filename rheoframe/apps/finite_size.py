@@ -128,7 +128,9 @@ def write_study(entries: list[dict], path: str | Path) -> Path:
 
 def plot_study(entries: list[dict], path: str | Path) -> Path:
     """Each fitted parameter against ``1 / sqrt(N_c)`` (error bars), the paper's value as a
-    dashed line, one marker and line per vertex protocol and grid; 300 dpi.
+    dashed line, one marker and line per vertex protocol and grid, the legend below the
+    panels; ``tau_p`` on a log axis (fits without flow curves put it 10-50 times higher);
+    300 dpi.
     """
     import matplotlib
 
@@ -151,16 +153,20 @@ def plot_study(entries: list[dict], path: str | Path) -> Path:
             y = [e["parameters"][name]["value"] for e in rows]
             dy = [e["parameters"][name]["error"] for e in rows]
             ax.errorbar(x, y, yerr=dy, marker=markers[protocol], ls="-", capsize=3,
-                        label=f"T1 {protocol[0]}, {protocol[1]}; {protocol[2]}")
+                        label=f"T1 {protocol[0]}, {protocol[1]}; "
+                              + ("the paper's grid" if protocol[2] == "paper" else protocol[2]))
         if name in PAPER_VALUES:
             ax.axhline(PAPER_VALUES[name], color="k", ls="--", lw=1, label="paper (4096)")
         ax.set_title(name, fontsize=9)
         ax.set_xlim(left=0)
+        if name == "tau_p":
+            ax.set_yscale("log")
     for ax in axes[-1]:
         ax.set_xlabel(r"$1/\sqrt{N_c}$")
-    axes[0, 0].legend(fontsize=6, frameon=False)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=2, fontsize=7, frameon=False)
     fig.suptitle("fitted continuum parameters against tiling size", fontsize=10)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.04 + 0.03 * ((len(labels) + 1) // 2), 1.0, 1.0))
     path = Path(path)
     fig.savefig(path, dpi=DEFAULT_DPI)
     plt.close(fig)
