@@ -58,14 +58,14 @@ def _no_event(y, c):
 def _run_linear(tolerances, controller, newton, y0, c, s_out, Y, stats, result):
     return radau.integrate(_linear_rhs, _linear_jacobian, _no_event, Tolerances(*tolerances),
                            Controller(*controller), radau.Newton(*newton), y0, c, s_out,
-                           np.full(2, -np.inf), np.zeros(0), 0, 0.0, Y, stats, result)
+                           np.full(2, -np.inf), np.zeros(0), 0, 0.0, Y, stats, result, y0.size)
 
 
 @njit
 def _run_pr(tolerances, controller, newton, y0, c, s_out, Y, stats, result):
     return radau.integrate(_pr_rhs, _pr_jacobian, _no_event, Tolerances(*tolerances),
                            Controller(*controller), radau.Newton(*newton), y0, c, s_out,
-                           np.full(2, -np.inf), np.zeros(0), 0, 0.0, Y, stats, result)
+                           np.full(2, -np.inf), np.zeros(0), 0, 0.0, Y, stats, result, y0.size)
 
 
 def _fixed(run, h, y0, c, s_out):

@@ -60,14 +60,14 @@ def _no_event(y, c):
 def _run_pr(tableau, tolerances, controller, y0, c, s_out, Y, stats, result):
     return integrate(_pr_rhs, _pr_jacobian, _no_event, Tableau(*tableau),
                      Tolerances(*tolerances), Controller(*controller), y0, c, s_out,
-                     np.full(2, -np.inf), np.zeros(0), 0, 0.0, Y, stats, result)
+                     np.full(2, -np.inf), np.zeros(0), 0, 0.0, Y, stats, result, y0.size)
 
 
 @njit
 def _run_smooth(tableau, tolerances, controller, y0, c, s_out, Y, stats, result):
     return integrate(_smooth_rhs, _smooth_jacobian, _no_event, Tableau(*tableau),
                      Tolerances(*tolerances), Controller(*controller), y0, c, s_out,
-                     np.full(2, -np.inf), np.zeros(0), 0, 0.0, Y, stats, result)
+                     np.full(2, -np.inf), np.zeros(0), 0, 0.0, Y, stats, result, y0.size)
 
 
 def _fixed(run, method, h, y0, c, s_out):

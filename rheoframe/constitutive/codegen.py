@@ -174,6 +174,8 @@ def generate_source(system) -> str:
         f"VARIABLES = {var!r}",
         f"PRUNED = {pruned!r}",
         f"PARAMETERS = {tuple(str(s) for s in system.parameters)!r}",
+        "#: Number of unknowns: a compile-time constant of the kernels (unrolled loops).",
+        f"SIZE = {m}",
     ]
     parts = [
         "\n".join(header),

@@ -169,7 +169,7 @@ def predicted_factor(controller, err, newton_steps, max_iterations, h, h_acc, er
 
 @njit(inline="always")
 def integrate(rhs, jacobian, event, tolerances, controller, newton, y0, c, s_out, lower,
-              jumps, event_mode, event_level, Y, stats, result):
+              jumps, event_mode, event_level, Y, stats, result, m):
     """Integrate ``y' = rhs(y)`` from ``s_out[0]`` to ``s_out[-1]`` with Radau IIA (order
     5), writing ``Y[i]`` at ``s_out[i]``; returns a :data:`~rheoframe.solvers.rosenbrock.STATUS`
     code.
@@ -187,8 +187,9 @@ def integrate(rhs, jacobian, event, tolerances, controller, newton, y0, c, s_out
     Y, stats, result
         Outputs ``(n, m)``; counters (accepted, rejected, rhs and Jacobian evaluations, LU
         factorisations of the real-complex pair); ``[clock reached, event location or nan]``.
+    m : int
+        Number of unknowns, ``y0.size`` (the generated module's constant ``SIZE``).
     """
-    m = y0.size
     n = s_out.size
     floor = tolerances.floor
     rtol = tolerances.rtol
@@ -457,10 +458,11 @@ def integrate(rhs, jacobian, event, tolerances, controller, newton, y0, c, s_out
 
 def kernel_source() -> str:
     """Source of the generated module's ``radau(...)``: :func:`integrate` with the module's
-    ``rhs``, ``jacobian`` and ``shear_stress``; the records arrive as plain tuples.
+    ``rhs``, ``jacobian`` and ``shear_stress`` and its ``SIZE``; the records arrive as plain
+    tuples.
     """
     return ("def radau(tolerances, controller, newton, y0, c, s_out, lower, jumps, "
             "event_mode, event_level, Y, stats, result):\n"
             "    return integrate_radau(rhs, jacobian, shear_stress, Tolerances(*tolerances), "
             "Controller(*controller), Newton(*newton), y0, c, s_out, lower, jumps, "
-            "event_mode, event_level, Y, stats, result)")
+            "event_mode, event_level, Y, stats, result, SIZE)")

@@ -395,7 +395,7 @@ def event_location(event, c, level, y, ynew, d, yt):
 
 @njit(inline="always")
 def integrate(rhs, jacobian, event, tableau, tolerances, controller, y0, c, s_out, lower,
-              jumps, event_mode, event_level, Y, stats, result):
+              jumps, event_mode, event_level, Y, stats, result, m):
     """Integrate ``y' = rhs(y)`` from ``s_out[0]`` to ``s_out[-1]``, writing ``Y[i]`` at
     ``s_out[i]``; returns a :data:`STATUS` code.
 
@@ -418,8 +418,11 @@ def integrate(rhs, jacobian, event, tableau, tolerances, controller, y0, c, s_ou
     Y, stats, result
         Outputs ``(n, m)``; counters (accepted, rejected, rhs and Jacobian evaluations);
         ``[clock reached, event location or nan]``.
+    m : int
+        Number of unknowns, ``y0.size``: the generated module passes its constant ``SIZE``,
+        so that the compiler unrolls the loops over the unknowns (a quarter less time per
+        step than with the run-time size).
     """
-    m = y0.size
     n = s_out.size
     gamma, A, C, H, order = tableau
     floor = tolerances.floor
@@ -552,7 +555,8 @@ def integrate(rhs, jacobian, event, tableau, tolerances, controller, y0, c, s_ou
 
 def kernel_source() -> str:
     """Source of the generated module's ``rosenbrock(...)``: :func:`integrate` with the
-    module's ``rhs``, ``jacobian`` and ``shear_stress`` (the event function).
+    module's ``rhs``, ``jacobian`` and ``shear_stress`` (the event function) and its number
+    of unknowns ``SIZE`` (a compile-time constant).
 
     The records arrive as plain tuples (``tuple(record)``), which numba's dispatcher
     types faster than named tuples (7 us a call less), and are named again inside.
@@ -561,4 +565,4 @@ def kernel_source() -> str:
             "event_mode, event_level, Y, stats, result):\n"
             "    return integrate(rhs, jacobian, shear_stress, Tableau(*tableau), "
             "Tolerances(*tolerances), Controller(*controller), y0, c, s_out, lower, jumps, "
-            "event_mode, event_level, Y, stats, result)")
+            "event_mode, event_level, Y, stats, result, SIZE)")
