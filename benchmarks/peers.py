@@ -19,9 +19,12 @@ the same output grid:
 * **rheoframe, public API**: the default solver ``rf.Auto(rtol, atol)`` through the call a
   user makes (``Startup(...).run(model, solver=...)``, ``model.respond(flow, times,
   solver=...)``): protocol, validation, binding, kernel and result together.
-* **rheoframe, kernel only**: ``rf.Auto`` (RODAS5, or Radau IIA below ``rtol = 1e-8``
-  without kinks), and the compiled RODAS5, RODAS5P and Radau IIA kernels on their own
-  (``Solver.solve`` on the bound system), the whole loop in numba; the analytic Jacobian.
+* **rheoframe, kernel only**: ``rf.Auto`` (DOP853 on flows with kinks, switching to RODAS5
+  where DOP853 finds the problem stiff; without kinks RODAS5, or Radau IIA below
+  ``rtol = 1e-8``), and the compiled RODAS5, RODAS5P, Radau IIA and DOP853 kernels on their
+  own (``Solver.solve`` on the bound system), the whole loop in numba; the analytic
+  Jacobian.  DOP853 on the (stiff) startups stops with ``StiffnessError``: reported as a
+  failure.
 * **scipy** ``solve_ivp`` Radau: Python callbacks to the same compiled right-hand side and
   analytic Jacobian (:class:`rheoframe.Scipy`); two to three orders of magnitude behind
   (scipy's BDF and LSODA were as slow in earlier runs and are left out to save time).
@@ -87,12 +90,12 @@ STRESS_FLOOR = 1e-8
 REFERENCE = rf.Scipy("Radau", rtol=1e-13, atol=1e-20)
 DEFAULT_RTOL = rf.solvers.DEFAULT.rtol
 #: The default solver through the public API first (the row the others are compared with).
-FAMILIES = ("API", "Auto", "RODAS5", "RODAS5P", "RADAU5", "numbalsoda", "Radau")
+FAMILIES = ("API", "Auto", "RODAS5", "RODAS5P", "RADAU5", "DOP853", "numbalsoda", "Radau")
 STYLE = {"API": ("#000000", "*"), "Auto": ("#d62728", "o"), "RODAS5": ("#ff7f0e", "s"),
-         "RODAS5P": ("#e377c2", "x"), "RADAU5": ("#17becf", "v"),
+         "RODAS5P": ("#e377c2", "x"), "RADAU5": ("#17becf", "v"), "DOP853": ("#8c564b", "P"),
          "numbalsoda": ("#1f77b4", "D"), "Radau": ("#2ca02c", "^")}
 LABEL = {"API": "public API (Auto)", "Auto": "Auto kernel", "RODAS5": "RODAS5 kernel",
-         "RODAS5P": "RODAS5P kernel", "RADAU5": "Radau IIA kernel",
+         "RODAS5P": "RODAS5P kernel", "RADAU5": "Radau IIA kernel", "DOP853": "DOP853 kernel",
          "numbalsoda": "numbalsoda LSODA", "Radau": "scipy Radau"}
 
 
@@ -183,6 +186,8 @@ class Solve:
             self.solver = rf.Rosenbrock(method=family, rtol=rtol, atol=ATOL)
         elif family == "RADAU5":
             self.solver = rf.Radau(rtol=rtol, atol=ATOL)
+        elif family == "DOP853":
+            self.solver = rf.DOP853(rtol=rtol, atol=ATOL)
         elif family != "numbalsoda":
             self.solver = rf.Scipy(family, rtol=rtol, atol=ATOL)
 
@@ -314,10 +319,14 @@ READING = """## Reading the results
   Prothero-Robinson effect).  Radau IIA (stage order 3, stiffly accurate) does not lose its
   order there, which is why `rf.Auto` takes it below `rtol = 1e-8` on flows without kinks
   ([solver_choice.md](solver_choice.md)).
-* **Why the oscillation.** Told where `|gd(t)|` has kinks, RODAS5 converges at fifth
-  order there and its error follows `rtol`; it is behind on cost per step: every
-  Rosenbrock step needs a fresh Jacobian, an LU and eight right-hand sides, while LSODA
-  reuses its (finite-difference) Jacobian and LU over many steps.
+* **Why DOP853 on the oscillation.** In time, at `w = 1`, the tissue model is not stiff
+  (LSODA runs its non-stiff Adams method there, no Jacobian at all).  Told where `|gd(t)|`
+  has kinks, RODAS5 converges at fifth order and its error follows `rtol`, but every
+  Rosenbrock step pays a fresh Jacobian, an LU and eight right-hand sides with their
+  linear solves; the explicit DOP853 pays twelve right-hand sides and nothing else, so
+  `rf.Auto` takes it on flows with kinks and switches to RODAS5 where its stiffness test
+  fires (`rheoframe.solvers.dop853`).  On the startups (strain clock, stiff) DOP853 stops
+  with `StiffnessError` at every tolerance: the failures in its rows.
 """
 
 

@@ -21,7 +21,18 @@ from rheoframe.constitutive.fields import Parameter, Scalar, SymmetricTensor
 from rheoframe.constitutive.model import ConstitutiveModel
 from rheoframe.flow import Flow, FlowHistory, ShearStress
 from rheoframe.material import Capabilities, Material, NotSupported, SteadyState
-from rheoframe.solvers import Auto, Event, Odeint, Radau, Rosenbrock, Scipy, Solver, SolverError
+from rheoframe.solvers import (
+    DOP853,
+    Auto,
+    Event,
+    Odeint,
+    Radau,
+    Rosenbrock,
+    Scipy,
+    Solver,
+    SolverError,
+    StiffnessError,
+)
 from rheoframe.solving.events import Crossing
 
 #: Subpackages loaded on first attribute access.
@@ -31,7 +42,7 @@ __all__ = ["models", "protocols", "fit", "sweep", "Flow", "FlowHistory", "ShearS
            "Capabilities", "NotSupported", "SteadyState", "ConstitutiveModel", "Result",
            "Response", "FlowCurveResponse", "ResultFileError", "load", "Scalar",
            "SymmetricTensor", "Parameter", "Crossing", "Event", "Solver", "Auto", "Rosenbrock",
-           "Radau", "Scipy", "Odeint", "SolverError"]
+           "Radau", "DOP853", "Scipy", "Odeint", "SolverError", "StiffnessError"]
 
 
 def __getattr__(name: str):

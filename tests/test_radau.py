@@ -259,10 +259,10 @@ def test_bad_settings_name_the_parameter():
                                           (1e-10, "RADAU5")])
 def test_auto_runs_the_method_its_tolerance_and_problem_select(rtol, smooth):
     """``Auto`` gives exactly the selected method's answer: Radau only at tight tolerances
-    and without kinks (oscillation: RODAS5)."""
+    and without kinks (oscillation: DOP853, non-stiff here)."""
     auto = rf.solvers.Auto(rtol=rtol, atol=1e-14)
     assert auto.describe() == {"name": "auto", "rtol": rtol, "atol": 1e-14, "smooth": smooth,
-                               "kinks": "RODAS5"}
+                               "kinks": "DOP853", "kinks_if_stiff": "RODAS5"}
     assert auto.choose().describe()["name"] == smooth and auto.choose().rtol == rtol
     times = np.linspace(0.0, 3.0, 31)
     a = MAXWELL.respond(rf.Flow.simple_shear(RATE), times, solver=auto)
@@ -271,8 +271,11 @@ def test_auto_runs_the_method_its_tolerance_and_problem_select(rtol, smooth):
     assert a.info["stats"] == b.info["stats"]
     flow, times = rf.Flow.oscillatory_shear(0.1, 1.0), np.linspace(0.0, 4.0, 9)
     a = MAXWELL.respond(flow, times, solver=auto)
-    b = MAXWELL.respond(flow, times, solver=rf.Rosenbrock(rtol=rtol, atol=1e-14))
+    assert auto.choose([0.0]).rtol == rf.solvers.DOP853_RTOL * rtol
+    b = MAXWELL.respond(flow, times, solver=rf.DOP853(rtol=rf.solvers.DOP853_RTOL * rtol,
+                                                      atol=1e-14))
     np.testing.assert_array_equal(a.shear_stress, b.shear_stress)
+    assert a.info["stats"] == b.info["stats"]
 
 
 def test_auto_bounds_its_step_and_checks_its_settings():

@@ -30,8 +30,9 @@ import numpy as np
 
 from rheoframe.validation import Integer, real
 
-__all__ = ["Solver", "Event", "Solution", "SolverError", "Rosenbrock", "Radau", "Auto", "Scipy",
-           "Odeint", "DEFAULT", "STATISTICS", "check_solver"]
+__all__ = ["Solver", "Event", "Solution", "SolverError", "StiffnessError", "Rosenbrock", "Radau",
+           "DOP853", "Auto", "Scipy", "Odeint", "DEFAULT", "STATISTICS", "RADAU_BELOW",
+           "DOP853_RTOL", "check_solver"]
 
 #: Keys of ``Solution.stats`` (and ``Response.info["stats"]``), the same for every solver.
 STATISTICS = ("steps", "rejected", "rhs_evaluations", "jacobian_evaluations",
@@ -42,6 +43,21 @@ DIRECTIONS = {"up": 1, "down": -1, "either": 0}
 
 class SolverError(RuntimeError):
     """An integration failed; the message names the model, parameters and clock reached."""
+
+
+class StiffnessError(SolverError):
+    """An explicit method (:class:`DOP853`) found the problem stiff and stopped: use an
+    implicit one (:class:`Rosenbrock`, :class:`Radau`), or :class:`Auto`, which switches.
+
+    Attributes
+    ----------
+    stats : dict
+        What the stopped run cost (the :data:`STATISTICS` keys).
+    """
+
+    def __init__(self, message: str, stats: dict | None = None):
+        super().__init__(message)
+        self.stats = dict(stats or {})
 
 
 @dataclass(frozen=True)
@@ -414,20 +430,101 @@ class Radau(Solver):
                 "scale_floor": self.scale_floor}
 
 
+@dataclass(frozen=True)
+class DOP853(Solver):
+    """Compiled DOP853 (Dormand & Prince, explicit, order 8, dense output of order 7): for
+    non-stiff problems; what :class:`Auto` runs on flows with kinks (oscillation).
+
+    No Jacobian, no linear algebra: a step costs eleven right-hand sides, a fraction of a
+    Rosenbrock step.  On a stiff problem its steps are held at the edge of its stability
+    region instead; Hairer's stiffness test detects that (15 such steps) and the solve
+    raises :class:`StiffnessError` (see :mod:`rheoframe.solvers.dop853`).
+
+    Parameters
+    ----------
+    rtol, atol, scale_floor, max_steps, first_step, max_step
+        As :class:`Rosenbrock`.
+    """
+
+    rtol: float = 1e-7
+    atol: float | dict = 0.0
+    scale_floor: float = 1e-7
+    max_steps: int = 1_000_000
+    first_step: float | None = None
+    max_step: float = np.inf
+
+    def __post_init__(self) -> None:
+        _check_compiled(self)
+
+    def _kernel(self, system, y0, c, s_out, event: Event | None = None, jumps=None):
+        """One run of the compiled kernel: ``(Y, stats array, located event or nan)``."""
+        from rheoframe.solvers.dop853 import STIFF
+        from rheoframe.solvers.rosenbrock import STATUS, Controller, Tolerances
+
+        Y = np.empty((s_out.size, y0.size))
+        stats = np.zeros(4, dtype=np.int64)
+        result = np.zeros(2)
+        settings = _memo(self).get(system.key)
+        if settings is None:
+            tolerances = Tolerances(float(self.rtol), _atol_vector(self.atol, system._labels),
+                                    float(self.scale_floor))
+            controller = Controller(float(self.first_step or 0.0), float(self.max_step),
+                                    self.max_steps, 0.9, 0.333, 6.0, 0.25)
+            settings = (tuple(tolerances), tuple(controller))
+            _memo(self)[system.key] = settings
+        status = system.dop853(*settings, y0, c, s_out, system.lower_bounds,
+                               _jump_vector(jumps), 0 if event is None else 1 + event.terminal,
+                               0.0 if event is None else float(event.level), Y, stats, result)
+        if status == STIFF:
+            raise StiffnessError(f"DOP853 found the problem stiff at clock {result[0]:.6g} "
+                                 f"of {s_out[-1]:.6g} ({stats[3]} steps at its stability "
+                                 f"limit): use an implicit solver or Auto",
+                                 _stats(steps=stats[0], rejected=stats[1],
+                                        rhs_evaluations=stats[2], jacobian_evaluations=0,
+                                        lu_decompositions=0))
+        if status != 0:
+            raise SolverError(f"DOP853 failed ({STATUS[status]}) at clock {result[0]:.6g} of "
+                              f"{s_out[-1]:.6g}")
+        return Y, stats, result[1]
+
+    def solve(self, system, y0, c, s_out, event=None, jumps=None) -> Solution:
+        """Integrate in the compiled kernel (see :meth:`Solver.solve`), landing on ``jumps``;
+        :class:`StiffnessError` if the problem is stiff.
+        """
+        Y, counts, locations = _compiled_solve(self, system, y0, c, s_out, event, jumps)
+        steps, rejected, nf, _ = counts.tolist()
+        return Solution(Y, _stats(steps=steps, rejected=rejected, rhs_evaluations=nf,
+                                  jacobian_evaluations=0, lu_decompositions=0), locations)
+
+    def describe(self) -> dict:
+        """Method, tolerances and scale floor as plain data."""
+        return {"name": "DOP853", "rtol": self.rtol, "atol": self.atol,
+                "scale_floor": self.scale_floor}
+
+
 #: :class:`Auto` takes :class:`Radau` for ``rtol`` below this on a problem without kinks.
 RADAU_BELOW = 1e-8
+#: :class:`Auto` runs :class:`DOP853` at this fraction of its ``rtol``: on the oscillation
+#: of ``benchmarks/peers.py`` DOP853's error is 3-6 times its ``rtol`` and RODAS5's 0.5-1.6
+#: times (rtol 1e-5 .. 1e-10): at a fiftieth of the ``rtol`` asked for, its answer is no
+#: less accurate than RODAS5's at that ``rtol`` (2.7-21x more accurate at 1e-9 .. 1e-5)
+#: and still the faster one.
+DOP853_RTOL = 0.02
 
 
 @dataclass(frozen=True)
 class Auto(Solver):
     """The compiled method measured fastest for the tolerance and the problem.
 
-    :class:`Radau` for ``rtol < RADAU_BELOW`` on a right-hand side without kinks (constant
-    rate: startups, flow curves), where RODAS5's order drops on the stiff perimeter
-    equation and Radau's does not; RODAS5 (:class:`Rosenbrock`) otherwise: at looser
-    tolerances, and on flows with kinks (oscillation), where the restarts at every kink
-    and Radau's third-order dense output make it the slower one.  Measured crossovers:
-    ``benchmarks/solver_crossovers.py``, ``docs/work_precision.md``.
+    On a right-hand side without kinks (constant rate: startups, flow curves; stiff, the
+    perimeter relaxing thousands of times faster than the strain clock): :class:`Radau`
+    for ``rtol < RADAU_BELOW``, where RODAS5's order drops on the stiff perimeter equation
+    and Radau's does not, RODAS5 (:class:`Rosenbrock`) at looser tolerances.  On flows with
+    kinks (oscillation, time clock, usually not stiff): :class:`DOP853` at ``DOP853_RTOL *
+    rtol``, an explicit method 1.7-2.2x faster than RODAS5 at equal error there and no
+    less accurate at equal ``rtol``; where its stiffness test fires, the integration is
+    redone with RODAS5 at ``rtol`` from the start (the statistics count both runs).
+    Measured crossovers: ``benchmarks/solver_crossovers.py``, ``docs/solver_choice.md``.
 
     Parameters
     ----------
@@ -459,23 +556,48 @@ class Auto(Solver):
         if chosen is None:
             if self.rtol < RADAU_BELOW and smooth:
                 chosen = Radau(rtol=self.rtol, atol=self.atol, max_step=self.max_step)
+            elif smooth:
+                chosen = self.stiff_choice()
             else:
-                chosen = Rosenbrock("RODAS5", rtol=self.rtol, atol=self.atol,
-                                    max_step=self.max_step)
+                chosen = DOP853(rtol=DOP853_RTOL * self.rtol, atol=self.atol,
+                                max_step=self.max_step)
             memo[smooth] = chosen
         return chosen
 
+    def stiff_choice(self) -> Solver:
+        """The implicit solver taken where :class:`DOP853` finds a problem with kinks stiff
+        (RODAS5), and on problems without kinks at ``rtol >= RADAU_BELOW``.
+        """
+        memo = _memo(self)
+        if "stiff" not in memo:
+            memo["stiff"] = Rosenbrock("RODAS5", rtol=self.rtol, atol=self.atol,
+                                       max_step=self.max_step)
+        return memo["stiff"]
+
     def solve(self, system, y0, c, s_out, event=None, jumps=None) -> Solution:
-        """Integrate with :meth:`choose`'s solver (see :meth:`Solver.solve`)."""
-        return self.choose(jumps).solve(system, y0, c, s_out, event, jumps)
+        """Integrate with :meth:`choose`'s solver (see :meth:`Solver.solve`); where
+        :class:`DOP853` stops on a stiff problem, again from the start with
+        :meth:`stiff_choice`, the statistics adding both runs.
+        """
+        chosen = self.choose(jumps)
+        try:
+            return chosen.solve(system, y0, c, s_out, event, jumps)
+        except StiffnessError as exc:
+            sol = self.stiff_choice().solve(system, y0, c, s_out, event, jumps)
+            sol.stats = {k: None if v is None else v + exc.stats.get(k, 0)
+                         for k, v in sol.stats.items()}
+            return sol
 
     def describe(self) -> dict:
-        """Tolerances and the method taken without and with kinks, as plain data."""
+        """Tolerances and the method taken without and with kinks (and where the one with
+        kinks finds the problem stiff), as plain data.
+        """
         memo = _memo(self)
         if "describe" not in memo:
             memo["describe"] = {"name": "auto", "rtol": self.rtol, "atol": self.atol,
                                 "smooth": self.choose().describe()["name"],
-                                "kinks": self.choose([0.0]).describe()["name"]}
+                                "kinks": self.choose([0.0]).describe()["name"],
+                                "kinks_if_stiff": self.stiff_choice().describe()["name"]}
         return dict(memo["describe"])
 
 

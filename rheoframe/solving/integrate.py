@@ -67,7 +67,8 @@ def integrate(model, flow: Flow, times, *, solver=None, initial=None, events=Non
         sol = solver.solve(system, bound.y0, c, clock, targets or None,
                            jumps=flow.kinks(grid[0], grid[-1]))
     except SolverError as exc:
-        raise SolverError(f"{model!r} under {flow.kind} at rate {flow.rate:g}: {exc}") from None
+        exc.args = (f"{model!r} under {flow.kind} at rate {flow.rate:g}: {exc}",)
+        raise exc from None          # its type and attributes (a StiffnessError's stats) kept
     if grid is not times:                  # drop the start, which was not asked for
         sol.y = sol.y[1:]
     stress = np.empty((times.size, 2, 2))
