@@ -12,8 +12,12 @@ tests check them by the convergence order (8) and against scipy's own DOP853.
 
 The stiffness test is ``dop853.f``'s: ``h |lambda|`` is estimated on each accepted step
 from the last two stages, ``h ||f(y1) - f(u12)|| / ||y1 - u12||`` (both at the step's end);
-fifteen estimates above 6.1, the edge of the method's stability region, without six in a
-row below it, end the integration with status 4 (:data:`STIFF`).  A non-stiff method
+fifteen estimates above :data:`STIFF_LIMIT` without six in a row below it end the
+integration with status 4 (:data:`STIFF`).  The limit is 4.0, not ``dop853.f``'s 6.1 (the
+edge of the stability region): on stiff oscillations of the tissue model (``w = 0.01``,
+or ``gamma0 = 10``) the steps were held at ``h |lambda|`` of about 4-6 without reaching
+6.1 often enough, and DOP853 ran 2.2x longer than RODAS5; at 4.0 it stops within a few
+hundred steps (a few per cent of the run) and no non-stiff case measured stops.  A non-stiff method
 forced onto a stiff problem does not fail, it crawls at the stability limit; the status
 lets the caller (:class:`rheoframe.solvers.Auto`) switch to an implicit method instead.
 
@@ -56,9 +60,10 @@ D = np.ascontiguousarray(_coefficients.D, dtype=float)
 #: Kernel status where the stiffness test fired (next to the codes of
 #: :data:`~rheoframe.solvers.rosenbrock.STATUS`).
 STIFF = 4
-#: ``h |lambda|`` above which a step counts as stability-limited, how many such steps make
-#: the problem stiff, and how many in a row below it clear the count (``dop853.f``).
-STIFF_LIMIT = 6.1
+#: ``h |lambda|`` above which a step counts as stability-limited (``dop853.f``: 6.1; see
+#: the module docstring), how many such steps make the problem stiff, and how many in a
+#: row below it clear the count (``dop853.f``).
+STIFF_LIMIT = 4.0
 STIFF_STEPS = 15
 NONSTIFF_STEPS = 6
 
