@@ -402,7 +402,13 @@ def plot(all_results: dict, case_measure: dict, path: Path) -> None:
         ax.set_ylabel("median wall time (ms)", fontsize=8)
         ax.tick_params(labelsize=7)
         ax.grid(True, which="major", lw=0.3, alpha=0.5)
-    handles, labels = axes.flat[0].get_legend_handles_labels()
+    legend = {}                      # every solver drawn in any panel (DOP853: oscillation only)
+    for ax in axes.flat:
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            legend.setdefault(label, handle)
+    order = [LABEL[f] for f in FAMILIES] + ["rheoframe default"]
+    labels = [label for label in order if label in legend]
+    handles = [legend[label] for label in labels]
     fig.legend(handles, labels, loc="upper left", bbox_to_anchor=(0.78, 0.89), fontsize=7,
                frameon=False)
     fig.suptitle("Work-precision, TissueModel: rheoframe vs scipy and numbalsoda\n"
