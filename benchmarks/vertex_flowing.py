@@ -5,15 +5,19 @@ state is the strain interval ``[--flowing, --strain]``.  Per scheme and rate: th
 seconds of the flowing state (between the outputs at its two ends, per seed), the steps and
 force evaluations of the whole run, and the seed-averaged flowing-state shear stress,
 perimeter, orientation and T1 rate per cell per unit strain with their standard errors
-(``--seeds`` seeds).  A scheme agrees with the reference ``paper`` (or the first scheme
-listed) when every observable differs by less than the two schemes' standard errors
-combined (``ok``; ``-`` with one seed).  Prints a table and saves a plot (``--plot``).
+(``--seeds`` seeds).  A scheme may carry its ``position_tol`` after an ``@``
+(``rkc@1e-2``).  Force evaluations are the machine-independent cost (``evals``, whole run;
+``/step`` per accepted step; ``spec %`` the share of the ``rkc`` power iterations).  A
+scheme agrees with the reference ``paper`` (or the first scheme listed) when every
+observable differs by less than the two schemes' standard errors combined (``ok``; ``-``
+with one seed).  Prints a table and saves a plot (``--plot``).
 
 Usage::
 
     python benchmarks/vertex_flowing.py                       # 64 cells, gd = 1e-3: minutes
     python benchmarks/vertex_flowing.py --cells 1024 --rates 1e-3 1e-4 --seeds 0 \\
         --schemes rkc multirate                               # the 1024-cell cost
+    python benchmarks/vertex_flowing.py --cells 256 --schemes rkc rkc@3e-3 rkc@1e-2
 """
 
 from __future__ import annotations
@@ -33,7 +37,9 @@ def run(scheme: str, n_cells: int, seed: int, rate: float, strain: float, flowin
     from rheoframe.flow import Flow
     from rheoframe.models.vertex import VertexModel
 
-    model = VertexModel(3.8, n_cells=n_cells, seed=seed, scheme=scheme)
+    name, _, tol = scheme.partition("@")
+    model = VertexModel(3.8, n_cells=n_cells, seed=seed, scheme=name,
+                        position_tol=float(tol) if tol else None)
     model.rest_state()
     strains = np.linspace(0.0, strain, outputs + 1)
     clock: dict[int, float] = {}
@@ -45,6 +51,8 @@ def run(scheme: str, n_cells: int, seed: int, rate: float, strain: float, flowin
     return {
         "cpu": clock[last] - clock[first],
         "steps": response.info["steps"],
+        "evals": response.info["force_evaluations"],
+        "spectral": response.info["spectral_evaluations"],
         "t1": int(t1[-1]),
         "stress": float(np.mean(response.shear_stress[late])),
         "perimeter": float(np.mean(response["perimeter"][late])),
@@ -73,7 +81,8 @@ def main() -> None:
 
     print(f"{args.cells} cells, p0 = 3.8, strain {args.strain:g} (flowing from "
           f"{args.flowing:g}), seeds {args.seeds}; CPU seconds of the flowing state per seed")
-    head = (f"{'gd':>7} {'scheme':>10} {'cpu s':>8} {'x':>5} {'steps':>7} "
+    head = (f"{'gd':>7} {'scheme':>10} {'cpu s':>8} {'x':>5} {'steps':>7} {'evals':>8} "
+            f"{'/step':>5} {'spec %':>6} "
             + " ".join(f"{name:>17}" for name in OBSERVABLES) + "  ok")
     print(head)
     table = {}
@@ -93,8 +102,12 @@ def main() -> None:
                     ok &= bool(abs(mean - ref) <= np.hypot(se, ref_se))
                 cells.append(f"{mean:>9.4g}+-{se:<6.2g}")
             steps = int(np.mean([r["steps"] for r in rows]))
+            evals = int(np.mean([r["evals"] for r in rows]))
+            spectral = 100 * np.sum([r["spectral"] for r in rows]) / np.sum(
+                [r["evals"] for r in rows])
             verdict = "-" if ok is None else "yes" if ok else "NO"
-            print(f"{rate:>7.0e} {scheme:>10} {cpu:>8.2f} {speed:>5.2f} {steps:>7} "
+            print(f"{rate:>7.0e} {scheme:>10} {cpu:>8.2f} {speed:>5.2f} {steps:>7} {evals:>8} "
+                  f"{evals / steps:>5.1f} {spectral:>6.1f} "
                   + " ".join(cells) + f"  {verdict}", flush=True)
     _plot(table, args)
 

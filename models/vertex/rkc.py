@@ -66,8 +66,11 @@ def _velocity(mesh, lat, strain, gd, targets, work, inv_zeta, ypos, out):
 @kernel
 def _spectral_radius(mesh, lat, strain, gd, targets, work, inv_zeta, x0, v0, z, dz, w):
     """Largest |eigenvalue| of the velocity Jacobian at ``x0`` (``v0 = v(x0)``), by a
-    nonlinear power iteration from ``z``; leaves ``mesh.pos = x0``.
+    nonlinear power iteration from ``z``; leaves ``mesh.pos = x0``.  Counts itself in
+    ``work.counters[3]`` and its force evaluations in ``work.counters[5]``.
     """
+    work.counters[3] += 1
+    evaluations = work.counters[2]
     pos = mesh.pos
     nv = pos.shape[0]
     amp = 0.0
@@ -103,6 +106,7 @@ def _spectral_radius(mesh, lat, strain, gd, targets, work, inv_zeta, x0, v0, z, 
     for v in range(nv):
         pos[v, 0] = x0[v, 0]
         pos[v, 1] = x0[v, 1]
+    work.counters[5] += work.counters[2] - evaluations
     return 1.2 * rho
 
 
@@ -121,7 +125,6 @@ def rkc_start(mesh, lat, targets, rule, work, options, strain, time, rate, frequ
                    options.move_fraction, rule.l_c)  # fmt: skip
     rho = control[1]
     if control[2] <= 0:
-        work.counters[3] += 1
         rho = _spectral_radius(mesh, lat, strain, gd0, targets, work, inv_zeta, scratch[0],
                                scratch[1], scratch[6], scratch[5], scratch[4])  # fmt: skip
         control[2] = _RHO_EVERY
@@ -209,7 +212,6 @@ def rkc_reject(mesh, lat, targets, work, inv_zeta, strain, gd0, rho, rejected, c
         pos[v, 0] = x0[v, 0]
         pos[v, 1] = x0[v, 1]
     if not rejected:
-        work.counters[3] += 1
         rho = _spectral_radius(mesh, lat, strain, gd0, targets, work, inv_zeta, x0,
                                scratch[1], scratch[6], scratch[5], scratch[4])  # fmt: skip
         control[2] = _RHO_EVERY

@@ -206,8 +206,11 @@ def run_shear(
         ``t1_count``, ``steps`` and ``paper_stress``.
     info : dict
         ``steps``, ``t1_count``, ``t1_refused`` (T1s undone by the energy check in this
-        process), ``rejected_steps`` (adaptive steps redone, in this process), ``wall_time``
-        (s) and ``resumed_from`` (output index or None).
+        process), ``rejected_steps`` (adaptive steps redone, in this process),
+        ``force_evaluations`` (in this process, the spectral-radius estimates included),
+        ``spectral_estimates`` and ``spectral_evaluations`` (the ``rkc`` and ``multirate``
+        power iterations and their force evaluations, in this process), ``wall_time`` (s)
+        and ``resumed_from`` (output index or None).
 
     Raises
     ------
@@ -260,6 +263,9 @@ def run_shear(
             "t1_count": int(t1_count),
             "t1_refused": int(system.work.counters[0]),
             "rejected_steps": int(system.work.counters[1]),
+            "force_evaluations": int(system.work.counters[2]),
+            "spectral_estimates": int(system.work.counters[3]),
+            "spectral_evaluations": int(system.work.counters[5]),
             "wall_time": _clock.perf_counter() - start,
             "resumed_from": resumed_from,
         }

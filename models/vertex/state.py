@@ -59,7 +59,8 @@ class Work(NamedTuple):
     """Arrays the kernels fill: areas, perimeters (N_c,), forces (N_v, 2), shortest edge per
     vertex (N_v,), T1 stamps (N_c,) and counters ``[T1s refused by the energy check, steps
     rejected by the error control, force evaluations, spectral-radius estimates, multirate
-    steps accepted with a substepped patch]``.
+    steps accepted with a substepped patch, force evaluations of the spectral-radius
+    estimates]``.
     """
 
     area: np.ndarray

@@ -56,7 +56,7 @@ class System:
             np.zeros((tissue.n_vertices, 2)),
             np.zeros(tissue.n_vertices),
             np.zeros(tissue.n_cells, dtype=np.int64),
-            np.zeros(5, dtype=np.int64),
+            np.zeros(6, dtype=np.int64),
         )
         self.pass_id = 0
         self.dt_next = parameters.dt_max

@@ -194,3 +194,24 @@ def test_t1_comes_when_the_edge_crosses_l_c_despite_long_steps():
     rkc, steps = _first_t1_time(VertexModel(**kw, scheme="rkc"), 1e-3, 200.0)
     assert paper / steps > 2.0  # long steps
     assert abs(rkc - paper) < 0.05, (rkc, paper)
+
+
+def test_force_evaluations_are_counted_per_scheme():
+    """``info`` counts every force evaluation: one per step attempt of the one-evaluation
+    schemes (``paper``, ``adaptive``) plus one at the start of each output interval; for
+    ``rkc`` at least two per attempt (its stages) plus its power iterations, each of 2-50
+    evaluations and renewed at least every 25 accepted steps."""
+    flow, times = Flow.simple_shear(1e-3), np.linspace(0, 0.2, 5) / 1e-3
+    intervals = times.size - 1
+    info = {scheme: VertexModel(p0=3.6, n_cells=32, seed=0, scheme=scheme)
+            .respond(flow, times).info for scheme in ("paper", "adaptive", "rkc")}
+    for scheme in ("paper", "adaptive"):
+        i = info[scheme]
+        assert i["force_evaluations"] == i["steps"] + i["rejected_steps"] + intervals
+        assert i["spectral_estimates"] == 0 == i["spectral_evaluations"]
+    i = info["rkc"]
+    attempts = i["steps"] + i["rejected_steps"]
+    assert i["spectral_estimates"] >= i["steps"] / 25
+    assert (2 * i["spectral_estimates"] <= i["spectral_evaluations"]
+            <= 50 * i["spectral_estimates"])
+    assert i["force_evaluations"] >= 2 * attempts + i["spectral_evaluations"] + intervals
