@@ -6,7 +6,8 @@ then stepped one accepted step at a time over ``--window`` time units, for each
 largest step the edge caps allow at its start (no edge shrinks by more than
 ``move_fraction`` of its length, no edge longer than ``l_c`` passes below it: the T1
 landing), its T1s, rejections, force evaluations (those of the power iterations apart) and
-the spectral-radius estimate ``rho``.  Prints, per tolerance: steps, the mean and median
+the spectral-radius estimate ``rho`` (times the controller's 1.2 safety factor, as
+the stage count uses it).  Prints, per tolerance: steps, the mean and median
 step, the share held by a cap (the step equals the cap and the cap is below the proposal),
 the force evaluations and the power iterations' share, the median ``rho`` and stage count,
 and the median step 1..8 steps after a T1.
